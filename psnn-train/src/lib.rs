@@ -1,0 +1,6 @@
+//! psnn-train: the host side of psnn — tactile continual-learning data, training (PSNN, PSNN-VCL and
+//! the ANN baselines), continual-learning metrics, and export of models that `psnn-core` runs.
+#![forbid(unsafe_code)]
+
+pub mod data;
+pub mod optim;
