@@ -3,4 +3,5 @@
 #![forbid(unsafe_code)]
 
 pub mod data;
+pub mod learner;
 pub mod optim;
