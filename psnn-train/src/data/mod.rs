@@ -187,3 +187,7 @@ pub struct Benchmark {
     /// Tasks in training order.
     pub tasks: Vec<TaskData>,
 }
+
+pub mod split;
+pub mod stats;
+pub mod synthetic;
