@@ -4,5 +4,7 @@
 
 pub mod data;
 pub mod learner;
+pub mod metrics;
 pub mod optim;
 pub mod probe;
+pub mod protocol;

@@ -57,7 +57,7 @@ impl SpikeTrain {
             s.sort_unstable();
             s.dedup();
             assert!(
-                s.last().map_or(true, |&c| (c as usize) < n_channels),
+                s.last().is_none_or(|&c| (c as usize) < n_channels),
                 "channel out of range"
             );
             indices.extend_from_slice(&s);

@@ -45,6 +45,7 @@ fn onset(s: &Sample) -> Option<usize> {
 }
 
 /// Compute the statistics of a task.
+#[allow(clippy::needless_range_loop)] // bins and taxels are physical indices
 pub fn task_stats(task: &TaskData) -> TaskStats {
     let samples: Vec<&Sample> = task.train.iter().chain(&task.test).collect();
     let n = samples.len().max(1);

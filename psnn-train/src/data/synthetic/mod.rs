@@ -86,7 +86,7 @@ pub fn generate(cfg: &SyntheticConfig) -> Benchmark {
                 samples,
                 n_classes,
                 0.2,
-                mix(&[cfg.seed, 0x5b11_7, k as u64]),
+                mix(&[cfg.seed, 0x0005_b117, k as u64]),
             );
             TaskData {
                 name: name.to_string(),

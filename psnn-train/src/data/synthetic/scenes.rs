@@ -132,7 +132,7 @@ pub fn container_class(class: usize) -> GraspClass {
 
 /// Object task: 36 daily objects, drawn once per benchmark seed.
 pub fn object_class(seed: u64, class: usize) -> GraspClass {
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(mix(&[seed, 0x0b1e_c7, class as u64]));
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(mix(&[seed, 0x000b_1ec7, class as u64]));
     let kind = rng.random_range(0..4u32);
     let (a, b, q) = match kind {
         0 => (rng.random_range(0.35..0.9), rng.random_range(0.6..1.6), 2.0), // curved
@@ -180,6 +180,7 @@ pub fn object_class(seed: u64, class: usize) -> GraspClass {
 }
 
 /// One grasp trial of class `cls`: its event sources.
+#[allow(clippy::needless_range_loop)] // taxels and bins are physical indices
 pub fn grasp_trial(
     sensor: &Sensor,
     cls: &GraspClass,
@@ -239,6 +240,7 @@ pub fn grasp_trial(
 }
 
 /// One slip trial (1 ms bins); `rotate` = class 1.
+#[allow(clippy::needless_range_loop)] // taxels and bins are physical indices
 pub fn slip_trial(
     sensor: &Sensor,
     rotate: bool,
