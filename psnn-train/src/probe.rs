@@ -7,7 +7,8 @@
 
 use rayon::prelude::*;
 
-use crate::data::{Benchmark, Sample, TaskData};
+use crate::data::stats::ONSET_THRESHOLD;
+use crate::data::{Benchmark, Sample, TaskData, N_TAXELS};
 use crate::optim::{Adam, AdamConfig};
 
 /// Which features the probe reads.
@@ -17,6 +18,10 @@ pub enum ProbeFeatures {
     ChannelCounts,
     /// Spike count of each channel in each of `n` equal time bands.
     Bands(usize),
+    /// Channel counts plus, per (pad, polarity), the activity in `bands` bands of `width` bins
+    /// aligned on the sample's own onset (first bin with ≥ `ONSET_THRESHOLD` active entries).
+    /// A linear stand-in for what a temporal network can pick up (durations, decay, slosh).
+    OnsetAligned { bands: usize, width: usize },
 }
 
 /// Probe hyper-parameters.
@@ -47,7 +52,7 @@ pub fn features(s: &Sample, f: ProbeFeatures) -> Vec<f32> {
     let c = s.spikes.n_channels();
     let t_len = s.spikes.n_steps();
     let bands = match f {
-        ProbeFeatures::ChannelCounts => 1,
+        ProbeFeatures::ChannelCounts | ProbeFeatures::OnsetAligned { .. } => 1,
         ProbeFeatures::Bands(n) => n.max(1),
     };
     let mut v = vec![0.0f32; c * bands];
@@ -57,12 +62,44 @@ pub fn features(s: &Sample, f: ProbeFeatures) -> Vec<f32> {
             v[b * c + ch as usize] += 1.0;
         }
     }
+    if let ProbeFeatures::OnsetAligned { bands, width } = f {
+        let onset = (0..t_len)
+            .find(|&t| s.spikes.active(t).len() >= ONSET_THRESHOLD)
+            .unwrap_or(0);
+        let mut g = vec![0.0f32; 4 * bands];
+        for (b, band) in g.chunks_mut(4).enumerate() {
+            for t in onset + b * width..(onset + (b + 1) * width).min(t_len) {
+                for &ch in s.spikes.active(t) {
+                    let pad = usize::from(ch as usize / 2 >= N_TAXELS / 2);
+                    band[pad * 2 + ch as usize % 2] += 1.0;
+                }
+            }
+        }
+        v.extend(g);
+    }
     v.iter_mut().for_each(|x| *x = x.ln_1p());
     v
 }
 
-/// Train the probe on `task.train` and return its accuracy on `task.test`.
+/// Train the probe on `task.train` and return its accuracy on `task.test` (NaN if either is empty).
 pub fn probe_accuracy(task: &TaskData, cfg: &ProbeConfig) -> f64 {
+    if task.test.is_empty() {
+        return f64::NAN;
+    }
+    let pred = probe_predict(task, cfg);
+    if pred.is_empty() {
+        return f64::NAN;
+    }
+    let correct = pred
+        .iter()
+        .zip(&task.test)
+        .filter(|(p, s)| **p == s.label)
+        .count();
+    correct as f64 / task.test.len() as f64
+}
+
+/// Train the probe on `task.train` and predict the labels of `task.test` (empty if no training data).
+pub fn probe_predict(task: &TaskData, cfg: &ProbeConfig) -> Vec<u16> {
     let xs: Vec<Vec<f32>> = task
         .train
         .par_iter()
@@ -73,8 +110,8 @@ pub fn probe_accuracy(task: &TaskData, cfg: &ProbeConfig) -> f64 {
         .par_iter()
         .map(|s| features(s, cfg.features))
         .collect();
-    if xs.is_empty() || xt.is_empty() {
-        return f64::NAN;
+    if xs.is_empty() {
+        return Vec::new();
     }
     let dim = xs[0].len();
     // Standardise with training statistics only.
@@ -146,12 +183,9 @@ pub fn probe_accuracy(task: &TaskData, cfg: &ProbeConfig) -> f64 {
         }
         opt.step(&mut w, &grad);
     }
-    let correct = xt
-        .iter()
-        .zip(&task.test)
-        .filter(|(x, s)| argmax(&logits(&w, x, k, stride)) == s.label as usize)
-        .count();
-    correct as f64 / xt.len() as f64
+    xt.iter()
+        .map(|x| argmax(&logits(&w, x, k, stride)) as u16)
+        .collect()
 }
 
 /// Probe accuracy of every task on a stratified validation carve-out of its training split

@@ -23,7 +23,7 @@ pub struct TaskStats {
     /// (the burst height), and the mean active entries in bins 30–45 after onset (the decayed level).
     pub burst_peak: f64,
     pub post_burst: f64,
-    /// Mean number of consecutive bins with ≥ 30 active entries from the onset (burst length).
+    /// Mean number of bins with ≥ 30 active entries among the 40 bins from the onset (burst length).
     pub burst_len: f64,
     /// Onset bin (first bin with ≥ [`ONSET_THRESHOLD`] active): mean, min, max over samples that have one.
     pub onset_mean: f64,
@@ -89,8 +89,8 @@ pub fn task_stats(task: &TaskData) -> TaskStats {
                     aligned[t - o] += tr.active(t).len() as f64;
                     aligned_n[t - o] += 1;
                 }
-                let len = (o..tr.n_steps())
-                    .take_while(|&t| tr.active(t).len() >= 30)
+                let len = (o..tr.n_steps().min(o + 40))
+                    .filter(|&t| tr.active(t).len() >= 30)
                     .count();
                 burst_len += len as f64;
                 n_burst += 1;

@@ -21,8 +21,8 @@ use super::sensor::{Sensor, TAXELS_PER_PAD};
 use crate::data::N_TAXELS;
 
 /// Share of events on channel polarity 1 (raw polarity 0), which outnumbers polarity 0 about 2×.
-const P1_SHARE_PRESS: f32 = 0.74;
-const P1_SHARE_HOLD: f32 = 0.66;
+const P1_SHARE_PRESS: f32 = 0.77;
+const P1_SHARE_HOLD: f32 = 0.70;
 
 /// An elliptic-ish contact patch on one pad, in the pad's frame.
 #[derive(Clone, Copy, Debug)]
@@ -50,10 +50,10 @@ impl Patch {
     }
 
     /// The same patch with trial-to-trial jitter of position, size and angle.
-    fn jittered(&self, rng: &mut Xoshiro256PlusPlus, d: f32) -> Self {
+    fn jittered(&self, rng: &mut Xoshiro256PlusPlus, d: f32, placement: f32) -> Self {
         Self {
-            x0: self.x0 + 0.12 * d * normal(rng),
-            y0: self.y0 + 0.12 * d * normal(rng),
+            x0: self.x0 + placement * d * normal(rng),
+            y0: self.y0 + placement * d * normal(rng),
             a: self.a * (0.08 * d * normal(rng)).exp(),
             b: self.b * (0.08 * d * normal(rng)).exp(),
             angle: self.angle + 0.10 * d * normal(rng),
@@ -79,17 +79,23 @@ pub struct GraspClass {
     pub burst: f32,
     /// Hold event rate.
     pub hold: f32,
-    /// Liquid slosh: relative modulation of the hold rate, and its period in bins.
+    /// Liquid slosh: event rate of the wave pushes on the wall, and their period in bins.
     pub slosh: f32,
     pub slosh_period: f32,
     /// Extra decay time (bins) from the carried mass.
     pub mass_decay: f32,
+    /// Mean lag (bins) between the first and the second finger's contact: the gripper pushes the
+    /// object across its support until the second finger meets it, slower for a heavier object.
+    pub second_contact_lag: f32,
     /// Liquid line on the pad (y in `[-1, 1]`) and how much stiffer the wall is below it
     /// (0 for rigid walls): a soft container presses harder where liquid backs the wall.
     pub fill_line: f32,
     pub fill_contrast: f32,
     /// Lift transient amplitude (weight of the object).
     pub lift: f32,
+    /// Trial-to-trial placement jitter of the contact patch (pad units, × difficulty): containers
+    /// are placed in a fixture, daily objects by hand.
+    pub placement: f32,
 }
 
 /// Container task: 4 containers × 5 fill levels (class = container * 5 + level).
@@ -119,14 +125,16 @@ pub fn container_class(class: usize) -> GraspClass {
         onset,
         softness: soft_eff,
         burst: 3.0 * loud * (1.0 + 0.15 * f),
-        hold: 0.05 * loud * (1.0 + 0.8 * f),
-        // Free surface is largest half full; deeper liquid sloshes faster.
-        slosh: 3.2 * f * (1.0 - f),
-        slosh_period: 12.0 - 6.0 * f,
+        hold: 0.05 * loud * (1.0 + 1.2 * f),
+        // More liquid carries more momentum; deeper liquid sloshes faster (shallow-water waves).
+        slosh: 0.5 * loud.min(1.0) * f.sqrt(),
+        slosh_period: 13.0 - 6.0 * f,
         mass_decay: 4.0 * f,
+        second_contact_lag: 1.0 + 10.0 * f,
         lift: 0.3 * loud * (1.0 + 2.0 * f),
+        placement: 0.12,
         fill_line: -1.2 + 2.4 * f,
-        fill_contrast: 1.5 * soft,
+        fill_contrast: 1.8 * soft,
     }
 }
 
@@ -173,7 +181,9 @@ pub fn object_class(seed: u64, class: usize) -> GraspClass {
         slosh: 0.0,
         slosh_period: 10.0,
         mass_decay: 2.0 * mass,
+        second_contact_lag: 1.0 + 6.0 * mass,
         lift: 0.3 * loud * (1.0 + 2.0 * mass),
+        placement: 0.2,
         fill_line: 0.0,
         fill_contrast: 0.0,
     }
@@ -190,7 +200,7 @@ pub fn grasp_trial(
 ) -> Vec<Component> {
     let mut press = [0.0f32; N_TAXELS];
     for (pad, patch) in cls.patch.iter().enumerate() {
-        let p = patch.jittered(rng, d);
+        let p = patch.jittered(rng, d, cls.placement);
         for i in pad * TAXELS_PER_PAD..(pad + 1) * TAXELS_PER_PAD {
             let (x, y) = sensor.pos[i];
             let backed = 1.0 / (1.0 + (-(cls.fill_line - y) / 0.15).exp());
@@ -202,9 +212,10 @@ pub fn grasp_trial(
     let onset = cls.onset + 5.0 * d * normal(rng);
     let rise = 1.0 + 3.0 * cls.softness * (0.1 * d * normal(rng)).exp();
     // The fingers keep squeezing for a while (longer into a soft object), then the events decay.
-    let squeeze = (8.0 + 8.0 * cls.softness) * (0.12 * d * normal(rng)).exp();
+    let squeeze = (11.0 + 10.0 * cls.softness) * (0.12 * d * normal(rng)).exp();
     let decay = (2.5 + 1.5 * cls.softness + cls.mass_decay) * (0.12 * d * normal(rng)).exp();
-    let phase = rng.random_range(0.0..std::f32::consts::TAU);
+    // The impact starts the slosh: its phase is locked to the contact.
+    let phase = 0.3 * d * normal(rng);
     let lift_at = 205.0 + 4.0 * d * normal(rng);
     let mut env = [vec![0.0f32; n_steps], vec![0.0f32; n_steps]];
     for t in 0..n_steps {
@@ -218,11 +229,12 @@ pub fn grasp_trial(
             (-(s - squeeze) / decay).exp()
         };
         let burst = cls.burst * (1.0 - (-(s + 1.0) / rise).exp()) * fall;
-        let slosh = 1.0
-            + cls.slosh
-                * (std::f32::consts::TAU * s / cls.slosh_period + phase).sin()
-                * (-s / 15.0).exp();
-        let mut hold = cls.hold * (1.0 - (-(s + 1.0) / 3.0).exp()) * slosh.max(0.0);
+        // Each slosh wave pushes on the wall: a train of event bursts after the impact.
+        let wave = (std::f32::consts::TAU * s / cls.slosh_period + phase)
+            .sin()
+            .max(0.0);
+        let slosh = cls.slosh * wave * wave * (-s / 25.0).exp();
+        let mut hold = cls.hold * (1.0 - (-(s + 1.0) / 3.0).exp()) + slosh;
         let l = t as f32 - lift_at;
         if l >= 0.0 {
             hold += cls.lift * (l / 3.0) * (1.0 - l / 3.0).exp();
@@ -232,10 +244,15 @@ pub fn grasp_trial(
         env[0][t] = gain * p0;
         env[1][t] = gain * p1;
     }
+    let lag = (cls.second_contact_lag + 0.7 * d * normal(rng))
+        .round()
+        .clamp(0.0, 30.0) as u16;
+    let mut delay = [0u16; N_TAXELS];
+    delay[TAXELS_PER_PAD..].iter_mut().for_each(|v| *v = lag);
     vec![Component {
         map: press,
         envelope: env,
-        delay: None,
+        delay: Some(delay),
     }]
 }
 
@@ -263,7 +280,7 @@ pub fn slip_trial(
     // The pivot lies off-centre, towards the leg without the hidden mass.
     let pivot = (0.35 + 0.1 * d * normal(rng), -0.2 + 0.1 * d * normal(rng));
     for pad in 0..2 {
-        let p = brick.jittered(rng, d);
+        let p = brick.jittered(rng, d, 0.12);
         // The torque loads one finger more than the other.
         let side = if pad == 0 { 1.0 } else { 0.2 };
         for i in pad * TAXELS_PER_PAD..(pad + 1) * TAXELS_PER_PAD {
@@ -292,7 +309,7 @@ pub fn slip_trial(
     let mut twist_env = [vec![0.0f32; n_steps], vec![0.0f32; n_steps]];
     let tau = 10.0 * (0.15 * d * normal(rng)).exp();
     let shear_amp = if rotate { 0.3 } else { 0.45 } * (0.2 * d * normal(rng)).exp();
-    let twist_amp = 0.2 * (0.2 * d * normal(rng)).exp();
+    let twist_amp = 0.3 * (0.2 * d * normal(rng)).exp();
     for t in 0..n_steps {
         let s = t as f32 - onset;
         let hold = 0.03 * gain;

@@ -14,7 +14,7 @@ pub const TAXELS_PER_PAD: usize = 39;
 const ROWS: [usize; 6] = [6, 7, 7, 7, 6, 6];
 
 /// Max/min ratio of the per-taxel gain field before saturation.
-const GAIN_SPREAD: f32 = 40.0;
+const GAIN_SPREAD: f32 = 80.0;
 
 /// Geometry and gain of the two pads. Taxels `0..39` are the left finger, `39..78` the right one.
 #[derive(Clone, Debug)]

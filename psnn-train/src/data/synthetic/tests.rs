@@ -29,13 +29,16 @@ fn print_calibration() {
         calibrate(&b, 0.2, 1, &ProbeConfig::default())
     );
     eprintln!(
-        "probe bands {:?} {:?}",
+        "probe aligned {:?} {:?}",
         calibrate(
             &b,
             0.2,
             1,
             &ProbeConfig {
-                features: ProbeFeatures::Bands(10),
+                features: ProbeFeatures::OnsetAligned {
+                    bands: 20,
+                    width: 3
+                },
                 ..ProbeConfig::default()
             }
         ),
@@ -165,4 +168,41 @@ fn split_validation_is_stratified_and_disjoint_from_test() {
         .iter()
         .all(|s| !val.test.iter().any(|v| v.index == s.index)));
     assert_eq!(t.split_validation(0.25, 3), (tune, val));
+}
+
+#[test]
+#[ignore]
+fn print_container_confusion() {
+    use crate::probe::probe_predict;
+    let b = generate(&SyntheticConfig::default());
+    for feats in [
+        ProbeFeatures::ChannelCounts,
+        ProbeFeatures::OnsetAligned {
+            bands: 20,
+            width: 3,
+        },
+    ] {
+        let t = b.tasks[0].split_validation(0.2, 1).0;
+        let p = probe_predict(
+            &t,
+            &ProbeConfig {
+                features: feats,
+                ..ProbeConfig::default()
+            },
+        );
+        let mut cont = [(0, 0); 4];
+        let mut fill = [(0, 0); 4];
+        for (s, &y) in t.test.iter().zip(&p) {
+            let k = s.label as usize / 5;
+            cont[k].1 += 1;
+            fill[k].1 += 1;
+            if y as usize / 5 == k {
+                cont[k].0 += 1;
+            }
+            if y == s.label {
+                fill[k].0 += 1;
+            }
+        }
+        eprintln!("{feats:?}: container id {cont:?} exact {fill:?}");
+    }
 }
