@@ -105,7 +105,7 @@ pub fn container_class(class: usize) -> GraspClass {
     let specs = [
         (0.45, 1.6, 0.1, 2.0, 0.6, 1.0, 90.0),
         (0.9, 0.55, -0.55, 3.0, 0.1, 0.8, 96.0),
-        (1.2, 1.3, 0.0, 6.0, 0.9, 2.0, 84.0),
+        (1.2, 1.3, 0.0, 6.0, 0.9, 1.8, 84.0),
         (0.7, 1.5, 0.0, 2.0, 0.15, 0.9, 80.0),
     ];
     let (a, b, y0, q, soft, loud, onset) = specs[k];
@@ -125,11 +125,11 @@ pub fn container_class(class: usize) -> GraspClass {
         onset,
         softness: soft_eff,
         burst: 3.0 * loud * (1.0 + 0.15 * f),
-        hold: 0.05 * loud * (1.0 + 1.2 * f),
+        hold: 0.04 * loud * (1.0 + 1.2 * f),
         // More liquid carries more momentum; deeper liquid sloshes faster (shallow-water waves).
         slosh: 0.5 * loud.min(1.0) * f.sqrt(),
         slosh_period: 13.0 - 6.0 * f,
-        mass_decay: 4.0 * f,
+        mass_decay: 3.0 * f,
         second_contact_lag: 1.0 + 10.0 * f,
         lift: 0.3 * loud * (1.0 + 2.0 * f),
         placement: 0.12,
@@ -233,7 +233,7 @@ pub fn grasp_trial(
         let wave = (std::f32::consts::TAU * s / cls.slosh_period + phase)
             .sin()
             .max(0.0);
-        let slosh = cls.slosh * wave * wave * (-s / 25.0).exp();
+        let slosh = cls.slosh * wave * wave * (-s / 18.0).exp();
         let mut hold = cls.hold * (1.0 - (-(s + 1.0) / 3.0).exp()) + slosh;
         let l = t as f32 - lift_at;
         if l >= 0.0 {
