@@ -188,6 +188,7 @@ pub struct Benchmark {
     pub tasks: Vec<TaskData>,
 }
 
+pub mod neutouch;
 pub mod split;
 pub mod stats;
 pub mod synthetic;
