@@ -1,6 +1,8 @@
 //! `psnn-cli`: the psnn command line.
 use clap::{Parser, Subcommand};
 
+mod cmd_data;
+
 #[derive(Parser)]
 #[command(
     name = "psnn-cli",
@@ -16,11 +18,24 @@ struct Cli {
 enum Command {
     /// Print the version of the model format this build reads and writes.
     Version,
+    /// Write the synthetic NeuTouch-like benchmark in the published layout (npy + split files).
+    GenData(cmd_data::GenDataArgs),
+    /// Print activity statistics of a benchmark (default: the built-in synthetic one).
+    DataStats(cmd_data::DataStatsArgs),
 }
 
 fn main() {
     let cli = Cli::parse();
     match cli.command {
         Command::Version => println!("psnn-cli {}", env!("CARGO_PKG_VERSION")),
+        Command::GenData(a) => exit_on_error(cmd_data::gen_data(&a)),
+        Command::DataStats(a) => exit_on_error(cmd_data::data_stats(&a)),
+    }
+}
+
+fn exit_on_error(r: Result<(), String>) {
+    if let Err(e) = r {
+        eprintln!("error: {e}");
+        std::process::exit(1);
     }
 }

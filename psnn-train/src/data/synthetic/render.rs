@@ -27,32 +27,35 @@ pub fn render(
     components: &[Component],
     background: f32,
 ) -> SpikeTrain {
-    let mut steps: Vec<Vec<u16>> = Vec::with_capacity(n_steps);
     let bg = background.clamp(0.0, 1.0);
+    // Per component, the taxels it touches with their weight (map × taxel gain) and delay.
+    let touched: Vec<Vec<(usize, f32, usize)>> = components
+        .iter()
+        .map(|c| {
+            (0..N_TAXELS)
+                .filter(|&i| c.map[i] > 0.0)
+                .map(|i| (i, c.map[i] * gain[i], c.delay.map_or(0, |d| d[i] as usize)))
+                .collect()
+        })
+        .collect();
+    let mut steps: Vec<Vec<u16>> = Vec::with_capacity(n_steps);
+    let mut rate = [0.0f32; N_CHANNELS];
     for t in 0..n_steps {
+        rate.fill(0.0);
+        for (c, taxels) in components.iter().zip(&touched) {
+            for &(i, w, d) in taxels {
+                if t >= d {
+                    rate[2 * i] += w * c.envelope[0][t - d];
+                    rate[2 * i + 1] += w * c.envelope[1][t - d];
+                }
+            }
+        }
         let mut active = Vec::new();
-        for taxel in 0..N_TAXELS {
-            for pol in 0..2 {
-                let mut rate = 0.0f32;
-                for c in components {
-                    let m = c.map[taxel];
-                    if m <= 0.0 {
-                        continue;
-                    }
-                    let d = c.delay.map_or(0, |d| d[taxel] as usize);
-                    if t >= d {
-                        rate += m * c.envelope[pol][t - d];
-                    }
-                }
-                let p_event = if rate > 0.0 {
-                    1.0 - (-(rate * gain[taxel])).exp()
-                } else {
-                    0.0
-                };
-                let p = 1.0 - (1.0 - p_event) * (1.0 - bg);
-                if rng.random::<f32>() < p {
-                    active.push((taxel * 2 + pol) as u16);
-                }
+        for (ch, &r) in rate.iter().enumerate() {
+            let p_event = if r > 0.0 { 1.0 - (-r).exp() } else { 0.0 };
+            let p = p_event + bg - p_event * bg;
+            if rng.random::<f32>() < p {
+                active.push(ch as u16);
             }
         }
         steps.push(active);
