@@ -125,7 +125,7 @@ pub fn container_class(class: usize) -> GraspClass {
         onset,
         softness: soft_eff,
         burst: 3.0 * loud * (1.0 + 0.15 * f),
-        hold: 0.04 * loud * (1.0 + 1.2 * f),
+        hold: 0.04 * loud * (1.0 + 1.8 * f),
         // More liquid carries more momentum; deeper liquid sloshes faster (shallow-water waves).
         slosh: 0.5 * loud.min(1.0) * f.sqrt(),
         slosh_period: 13.0 - 6.0 * f,
@@ -138,10 +138,14 @@ pub fn container_class(class: usize) -> GraspClass {
     }
 }
 
-/// Object task: 36 daily objects, drawn once per benchmark seed.
+/// Object task: 36 daily objects, drawn once per benchmark seed. The contact-patch kind (curved,
+/// flat face, edge, small knob) and the patch position on a 3 × 3 grid follow a full 4 × 3 × 3
+/// design over the 36 classes (so no seed draws two near-identical objects); size, angle,
+/// stiffness, loudness and mass are random.
 pub fn object_class(seed: u64, class: usize) -> GraspClass {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(mix(&[seed, 0x000b_1ec7, class as u64]));
-    let kind = rng.random_range(0..4u32);
+    let kind = class % 4;
+    let cell = |k: usize| (k % 3) as f32 * 0.3 - 0.3;
     let (a, b, q) = match kind {
         0 => (rng.random_range(0.35..0.9), rng.random_range(0.6..1.6), 2.0), // curved
         1 => (rng.random_range(0.8..1.3), rng.random_range(0.8..1.4), 6.0),  // flat face
@@ -156,8 +160,8 @@ pub fn object_class(seed: u64, class: usize) -> GraspClass {
         }
     };
     let left = Patch {
-        x0: rng.random_range(-0.35..0.35),
-        y0: rng.random_range(-0.35..0.35),
+        x0: cell(class / 4) + rng.random_range(-0.08..0.08),
+        y0: cell(class / 12) + rng.random_range(-0.08..0.08),
         a,
         b,
         angle: rng.random_range(0.0..std::f32::consts::PI),
