@@ -2,15 +2,16 @@
 //!
 //! `R[i][j]` = test accuracy on task `j` after training task `i` (0-based here; T tasks), plus the
 //! untrained row `b_j`. Definitions (see `neutouch-format.md`, "Metric definitions in use"):
-//! - ACC = (1/T) Σ_j R[T-1][j], the unweighted mean over tasks (GEM). Avalanche's sample-weighted
+//! - ACC = `(1/T) Σ_j R[T-1][j]`, the unweighted mean over tasks (GEM). Avalanche's sample-weighted
 //!   stream accuracy is [`AccuracyMatrix::acc_sample_weighted`].
-//! - BWT, paper form (Eq. 9; GEM's released code): (1/T) Σ_{j<T-1} (R[T-1][j] − R[j][j]) — the
+//! - BWT, paper form (Eq. 9; GEM's released code): `(1/T) Σ_{j<T-1} (R[T-1][j] − R[j][j])` — the
 //!   last task's term is 0 but it still counts in the divisor.
 //! - BWT, GEM-paper/Avalanche/Mammoth form: the same sum divided by T − 1. For T = 3 the paper's
 //!   value is 2/3 of this one.
-//! - FWT = (1/(T−1)) Σ_{j≥1} (R[j−1][j] − b_j) (≈ 0 by construction with one head per task).
-//! - Forgetting, Avalanche: mean over j < T−1 of R[j][j] − R[T-1][j].
-//! - Forgetting, Chaudhry et al. (2018)/Mammoth: mean over j < T−1 of max_{i<T−1} R[i][j] − R[T-1][j]
+//! - FWT = `(1/(T−1)) Σ_{j≥1} (R[j−1][j] − b_j)` (≈ 0 by construction with one head per task).
+//! - Forgetting, Avalanche: mean over j < T−1 of `R[j][j] − R[T-1][j]`.
+//! - Forgetting, Chaudhry et al. (2018)/Mammoth: mean over j < T−1 of
+//!   `max_{i<T−1} R[i][j] − R[T-1][j]`
 //!   (the maximum runs over every row before the last, as in those definitions).
 
 use serde::Serialize;
@@ -89,7 +90,7 @@ impl AccuracyMatrix {
         Some(self.bwt_sum()? / (self.n_tasks() - 1) as f64)
     }
 
-    /// FWT = (1/(T−1)) Σ_{j≥1} (R[j−1][j] − b_j).
+    /// FWT = `(1/(T−1)) Σ_{j≥1} (R[j−1][j] − b_j)`.
     pub fn fwt(&self) -> Option<f64> {
         let t = self.n_tasks();
         if !self.is_sequential() || t < 2 {
@@ -101,7 +102,7 @@ impl AccuracyMatrix {
         Some(s? / (t - 1) as f64)
     }
 
-    /// Per-task forgetting R[j][j] − R[T-1][j] (Avalanche), for j < T − 1.
+    /// Per-task forgetting `R[j][j] − R[T-1][j]` (Avalanche), for j < T − 1.
     pub fn forgetting_per_task_avalanche(&self) -> Option<Vec<f64>> {
         let t = self.n_tasks();
         if !self.is_sequential() || t < 2 {
@@ -112,7 +113,7 @@ impl AccuracyMatrix {
             .collect()
     }
 
-    /// Per-task forgetting max_{i<T−1} R[i][j] − R[T-1][j] (Chaudhry et al.), for j < T − 1.
+    /// Per-task forgetting `max_{i<T−1} R[i][j] − R[T-1][j]` (Chaudhry et al.), for j < T − 1.
     pub fn forgetting_per_task_chaudhry(&self) -> Option<Vec<f64>> {
         let t = self.n_tasks();
         if !self.is_sequential() || t < 2 {

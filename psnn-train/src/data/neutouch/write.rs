@@ -11,12 +11,12 @@ fn io(path: &Path, e: impl std::fmt::Display) -> LoadError {
     LoadError::new(path, LoadErrorKind::Io(e.to_string()))
 }
 
-/// Write `bytes` to `path` via a temporary file and a rename.
+/// Write `bytes` to `path` via a temporary file and a rename (readers never see a partial file;
+/// no fsync per file: a generated benchmark has ~1800 of them and can simply be regenerated).
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), LoadError> {
     let tmp = path.with_extension("tmp-write");
     let mut f = fs::File::create(&tmp).map_err(|e| io(&tmp, e))?;
     f.write_all(bytes).map_err(|e| io(&tmp, e))?;
-    f.sync_all().map_err(|e| io(&tmp, e))?;
     fs::rename(&tmp, path).map_err(|e| io(path, e))
 }
 

@@ -13,8 +13,56 @@
 //! draws from its own generator seeded by (seed, task, index), so generation runs in parallel and
 //! is bit-for-bit reproducible.
 //!
-//! Calibration (difficulty 1, seed 0; `psnn-cli data-stats --probe`): see the crate README section
-//! "Synthetic benchmark" for the measured activity profile and the linear-probe accuracies.
+//! # What it simulates
+//! Two 39-taxel pads on a staggered 2-D grid, per-taxel gains spatially clustered with an 80× max/min
+//! spread before saturation ([`sensor`]). A grasp: silence, contact at bin ≈ 80–106 (class mean,
+//! ±5 bins jitter), a squeeze burst whose length grows with softness, decay (longer for heavier
+//! content), hold events, and a second-finger contact that lags the first by 1 + 10 × fill (bins).
+//! Containers: the container gives the contact map (bottle band, short tuna can, flat carton
+//! face, wide coffee can) and the loudness (the soft carton ≈ 2–4× the events of the rigid ones);
+//! the fill level acts weakly on counts (hold rate, and on soft walls a stiffer region below the
+//! liquid line) and mostly in time (second-contact lag, decay, phase-locked slosh pushes whose
+//! period shortens with depth). Objects: a 4 (patch kind) × 3 × 3 (position) design with random
+//! size, angle, stiffness, loudness (some almost silent) and mass. Slip (1 ms bins): a held brick,
+//! then either a short symmetric stick-slip shear burst on the rim (stable) or a growing,
+//! torque-induced shear strongest on one finger, sweeping inward from the far rim (rotate).
+//! Trial-to-trial jitter of timing, placement, size, gain and session drift, background noise
+//! ([`SyntheticConfig::difficulty`] scales all of it), polarity-1 : polarity-0 ≈ 1.8–1.9.
+//!
+//! # Measured (seed 0, difficulty 1; `psnn-cli data-stats --probe`)
+//! | | Container | Object | Slip | real data (reference) |
+//! |---|---|---|---|---|
+//! | density | 4.7 % | 2.9 % | 1.9 % | ≈ 7.5 % (v0 containers, first 150 bins); 2–13 % overall |
+//! | active/bin before contact (bins 0–60) | 0.2 | 0.2 | — | silent |
+//! | onset bin (≥ 10 active), mean (range) | 89 (67–109) | 95 (71–126) | 49 ms (17–78) | ≈ 75–110 |
+//! | burst peak, active/bin (onset-aligned) | 42 | 31 | 11 | ≈ 30–48 |
+//! | bins ≥ 30 active in the 40 after onset | 11.5 | 9.2 | 0 | ≈ 10–25 |
+//! | active/bin 30–45 bins after onset | 8.0 | 4.2 | 3.5 | ≈ 0–8 |
+//! | polarity 1 : 0 | 1.88 | 1.83 | 1.78 | ≈ 2 |
+//! | per-taxel spikes p95/p5 | 9.9× | 8.0× | 46× | ≈ 15× |
+//!
+//! Matching the per-bin profile (silent until ≈ bin 90, a 10–25-bin burst, 0–8/bin after) caps the
+//! density of the first 150 bins at ≈ 5 %: the reference's 7.5 % comes from single-finger v0
+//! recordings and cannot hold together with that profile. 194 of the 900 Object samples (mostly
+//! the quietest objects) never reach 10 active entries in a bin.
+//!
+//! Calibration probes (multinomial logistic regression, [`crate::probe`]; trained on 80 % of each
+//! training split, accuracy on the other 20 %, test splits untouched):
+//!
+//! | features | Container | Object | Slip |
+//! |---|---|---|---|
+//! | per-channel spike counts, seeds 0 / 1 / 2 | 60.0 / 60.8 / 56.7 % | 73.6 / 77.1 / 74.3 % | 75.0 / 75.0 / 87.5 % |
+//! | counts + onset-aligned activity per (pad, polarity), seeds 0 / 1 / 2 | 85.8 / 78.3 / 77.5 % | 84.7 / 82.6 / 80.6 % | 93.8 / 81.2 / 87.5 % |
+//! | counts, difficulty 0.5 / 2 (seed 0) | 75.0 / 40.0 % | 97.2 / 25.0 % | 93.8 / 50.0 % |
+//!
+//! Container identity is ≈ 100 % for the count probe; its errors are fill levels of the rigid cans
+//! (≈ chance) and, less, of the soft containers. The temporal cues lift the onset-aligned probe,
+//! which is a lower bound of what a temporal network can use. Slip validation sets have 16 samples
+//! (±10 %). Not measured here: the accuracy of the jointly trained PSNN (target 90–97 % per task)
+//! and the forgetting of naive sequential training — those need the trainers.
+//!
+//! Generation of all three datasets (1800 samples): ≈ 0.2–0.4 s on 2 shared cores (rayon over
+//! samples).
 
 pub mod render;
 pub mod scenes;

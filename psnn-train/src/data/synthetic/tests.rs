@@ -2,47 +2,41 @@ use super::*;
 use crate::data::stats::task_stats;
 use crate::probe::{calibrate, ProbeConfig, ProbeFeatures};
 
+/// The calibration the crate docs report (seed 0, difficulty 1, validation = 20 % of each
+/// training split): the count probe must not solve the tasks, the onset-aligned probe must do
+/// clearly better on Container, and harder difficulty must hurt.
 #[test]
-#[ignore]
-fn print_calibration() {
-    let t0 = std::time::Instant::now();
+fn calibration_probe_stays_in_its_band() {
     let b = generate(&SyntheticConfig::default());
-    eprintln!("gen {:?}", t0.elapsed());
-    for t in &b.tasks {
-        let s = task_stats(t);
-        eprintln!(
-            "{} dens {:.4} peak {:.1} post {:.1} blen {:.1} onset {:.1} [{}..{}] silent {} pol {:.2} spread {:.1} bands {:.1} {:.1} {:.1} {:.1} {:.1}",
-            s.name, s.density, s.burst_peak, s.post_burst, s.burst_len, s.onset_mean, s.onset_min, s.onset_max, s.n_silent,
-            s.polarity_ratio, s.taxel_spread_p95_p5, s.band_mean(0, 30), s.band_mean(30, 60), s.band_mean(60, 90), s.band_mean(90, 120), s.band_mean(120, 150)
-        );
-        eprintln!(
-            "  class spikes {:?}",
-            s.class_spikes
-                .iter()
-                .map(|v| v.round() as i64)
-                .collect::<Vec<_>>()
-        );
-    }
-    let t0 = std::time::Instant::now();
-    eprintln!(
-        "probe counts {:?}",
-        calibrate(&b, 0.2, 1, &ProbeConfig::default())
+    let counts = calibrate(&b, 0.2, 1, &ProbeConfig::default());
+    let aligned = calibrate(
+        &b,
+        0.2,
+        1,
+        &ProbeConfig {
+            features: ProbeFeatures::OnsetAligned {
+                bands: 20,
+                width: 3,
+            },
+            ..ProbeConfig::default()
+        },
     );
-    eprintln!(
-        "probe aligned {:?} {:?}",
-        calibrate(
-            &b,
-            0.2,
-            1,
-            &ProbeConfig {
-                features: ProbeFeatures::OnsetAligned {
-                    bands: 20,
-                    width: 3
-                },
-                ..ProbeConfig::default()
-            }
-        ),
-        t0.elapsed()
+    let bands = [(0.50, 0.75), (0.65, 0.90), (0.60, 0.95)];
+    for ((name, acc), (lo, hi)) in counts.iter().zip(bands) {
+        assert!((lo..=hi).contains(acc), "{name}: count probe {acc}");
+    }
+    assert!(
+        aligned[0].1 > counts[0].1 + 0.15,
+        "containers: {aligned:?} vs {counts:?}"
+    );
+    let hard = generate(&SyntheticConfig {
+        difficulty: 2.0,
+        ..SyntheticConfig::default()
+    });
+    let hard_counts = calibrate(&hard, 0.2, 1, &ProbeConfig::default());
+    assert!(
+        hard_counts[0].1 < counts[0].1 && hard_counts[1].1 < counts[1].1,
+        "{hard_counts:?}"
     );
 }
 
@@ -168,41 +162,4 @@ fn split_validation_is_stratified_and_disjoint_from_test() {
         .iter()
         .all(|s| !val.test.iter().any(|v| v.index == s.index)));
     assert_eq!(t.split_validation(0.25, 3), (tune, val));
-}
-
-#[test]
-#[ignore]
-fn print_container_confusion() {
-    use crate::probe::probe_predict;
-    let b = generate(&SyntheticConfig::default());
-    for feats in [
-        ProbeFeatures::ChannelCounts,
-        ProbeFeatures::OnsetAligned {
-            bands: 20,
-            width: 3,
-        },
-    ] {
-        let t = b.tasks[0].split_validation(0.2, 1).0;
-        let p = probe_predict(
-            &t,
-            &ProbeConfig {
-                features: feats,
-                ..ProbeConfig::default()
-            },
-        );
-        let mut cont = [(0, 0); 4];
-        let mut fill = [(0, 0); 4];
-        for (s, &y) in t.test.iter().zip(&p) {
-            let k = s.label as usize / 5;
-            cont[k].1 += 1;
-            fill[k].1 += 1;
-            if y as usize / 5 == k {
-                cont[k].0 += 1;
-            }
-            if y == s.label {
-                fill[k].0 += 1;
-            }
-        }
-        eprintln!("{feats:?}: container id {cont:?} exact {fill:?}");
-    }
 }
