@@ -5,6 +5,8 @@
 //! solve every task (the temporal structure — onset, decay, slosh, slip sweep — carries the rest),
 //! while a probe on counts in time bands (a crude temporal model) does much better.
 
+pub mod mlp;
+
 use rayon::prelude::*;
 
 use crate::data::stats::ONSET_THRESHOLD;

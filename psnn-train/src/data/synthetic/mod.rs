@@ -58,8 +58,22 @@
 //! Container identity is ≈ 100 % for the count probe; its errors are fill levels of the rigid cans
 //! (≈ chance) and, less, of the soft containers. The temporal cues lift the onset-aligned probe,
 //! which is a lower bound of what a temporal network can use. Slip validation sets have 16 samples
-//! (±10 %). Not measured here: the accuracy of the jointly trained PSNN (target 90–97 % per task)
-//! and the forgetting of naive sequential training — those need the trainers.
+//! (±10 %).
+//!
+//! Forgetting check with a non-spiking stand-in ([`crate::probe::mlp`]: shared 64-unit ReLU trunk
+//! on the onset-aligned features, one head per task, 30 epochs per task, batch 20, Adam 1e-3;
+//! validation splits; `psnn-cli data-stats --mlp`), seeds 0 / 1 / 2:
+//!
+//! | | Container | Object | Slip |
+//! |---|---|---|---|
+//! | right after learning the task | 90.8 / 82.5 / 80.8 % | 85.4 / 79.2 / 82.6 % | 81.2 / 62.5 / 87.5 % |
+//! | after the whole sequence (naive) | 57.5 / 56.7 / 52.5 % | 84.0 / 76.4 / 82.6 % | — |
+//! | joint training | 89.2 / 84.2 / 78.3 % | 84.7 / 77.8 / 82.6 % | 100 / 75.0 / 87.5 % |
+//!
+//! Naive sequential training loses 25–33 points of Container (Avalanche forgetting 14–17 points
+//! averaged over the first two tasks; BWT −9.4 to −11.6 in the paper's /T form). Not measured here:
+//! the spiking networks themselves (target 90–97 % per task when trained jointly) — that needs the
+//! trainers; the MLP stand-in's joint accuracy (78–92 %) is a rough lower reference.
 //!
 //! Generation of all three datasets (1800 samples): ≈ 0.2–0.4 s on 2 shared cores (rayon over
 //! samples).
