@@ -217,7 +217,13 @@ pub fn data_stats(args: &DataStatsArgs) -> Result<(), String> {
             .iter()
             .zip(&s.class_onset)
             .enumerate()
-            .map(|(c, (n, o))| format!("{c}:{n:.0}@{o:.0}"))
+            .map(|(c, (n, o))| {
+                if o.is_nan() {
+                    format!("{c}:{n:.0}@never")
+                } else {
+                    format!("{c}:{n:.0}@{o:.0}")
+                }
+            })
             .collect();
         println!("  per class (spikes/sample @ mean onset bin)");
         for chunk in per_class.chunks(10) {

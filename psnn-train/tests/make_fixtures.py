@@ -61,14 +61,14 @@ def main():
     for i in range(N):
         np.save(os.path.join(d, f"{i}_tact.npy"), x[i].astype(np.uint8))
     splits(d)
-    # Bad inputs (one file each).
+    # Bad inputs (one file each; those rejected before the splits are read are 1-sample tiny).
     d = folder("bad")
-    torch.save(torch.from_numpy(x.astype(np.float64)), os.path.join(d, "float64.pt"))
+    torch.save(torch.from_numpy(x[:1].astype(np.float64)), os.path.join(d, "float64.pt"))
     nb = x.copy()
     nb[3, 10, 1, 2] = 0.5
     torch.save(torch.from_numpy(nb), os.path.join(d, "nonbinary.pt"))
-    torch.save(torch.from_numpy(x[:, :, :, :]).reshape(N, 156, T), os.path.join(d, "shape.pt"))
-    torch.save({"tact": torch.from_numpy(x)}, os.path.join(d, "dict.pt"))
+    torch.save(torch.from_numpy(x[:1]).reshape(1, 156, T), os.path.join(d, "shape.pt"))
+    torch.save({"tact": torch.from_numpy(x[:1])}, os.path.join(d, "dict.pt"))
     np.save(os.path.join(d, "float64.npy"), x[0].astype(np.float64))
     np.save(os.path.join(d, "shape.npy"), np.zeros((78, 3, T), dtype=np.uint8))
     v = x[0].astype(np.uint8)

@@ -122,7 +122,7 @@ fn wrong_shape_is_reported() {
         e.kind,
         LoadErrorKind::Shape {
             expected: "[N, 78, 2, T]".into(),
-            found: vec![10, 156, T]
+            found: vec![1, 156, T]
         }
     );
     let (e, _) = kind_with_npy("shape.npy");
