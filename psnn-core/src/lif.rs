@@ -2,6 +2,10 @@
 //!
 //! These functions are **the one definition** of the neuron: the f32 inference path of this crate
 //! and the trainer in `psnn-train` both call them, so the two cannot drift apart.
+//! [`fixed`] is the same neuron in integer arithmetic; [`fast`] swaps libm for micromath's
+//! approximations (feature `fast-math`, with a measured error bound).
+
+pub mod fixed;
 
 /// Membrane update, Eq. 1: `u(t) = τ·u(t−1)·(1 − o(t−1)) + I(t)`.
 ///
@@ -51,4 +55,82 @@ pub fn bernoulli_spike(rho: f32, r: u32) -> bool {
 #[must_use]
 pub fn deterministic_spike(u: f32, v_th: f32) -> bool {
     u >= v_th
+}
+
+/// micromath's `exp` in [`firing_probability`], selected by the f32 engine when the `fast-math` feature
+/// is on. Not bit-identical to the trainer: the test below measures `|ρ_fast − ρ_libm| < 2·10⁻³`.
+/// σ keeps libm's `sqrtf`: micromath's `sqrt` was measured at 6 % relative error (also asserted below).
+pub mod fast {
+    use micromath::F32Ext;
+
+    pub use super::escape_sigma;
+
+    /// [`super::firing_probability`] with micromath's `exp`.
+    #[inline(always)]
+    #[must_use]
+    pub fn firing_probability(u: f32, v_th: f32, sigma: f32) -> f32 {
+        let z = (u - v_th) / sigma;
+        1.0 / (1.0 + F32Ext::exp(-z))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Hand-worked trace, τ = 0.5, V_th = 1, I = 0.75 every step:
+    /// u = 0.75, 0.375 + 0.75 = 1.125 (fires), reset → 0.75, 1.125 (fires).
+    #[test]
+    fn lif_trace_by_hand() {
+        let mut u = 0.0;
+        let mut o = false;
+        let mut got = [(0.0f32, false); 4];
+        for g in &mut got {
+            u = membrane(u, o, 0.5, 0.75);
+            o = deterministic_spike(u, 1.0);
+            *g = (u, o);
+        }
+        assert_eq!(
+            got,
+            [(0.75, false), (1.125, true), (0.75, false), (1.125, true)]
+        );
+    }
+
+    #[test]
+    fn sigma_and_probability_known_answers() {
+        assert_eq!(escape_sigma(0.3, 0.16, 0.01), 0.5);
+        assert_eq!(escape_sigma(0.0, 0.0, 0.05), 0.05);
+        assert_eq!(firing_probability(1.0, 1.0, 0.25), 0.5);
+        let p = firing_probability(1.25, 1.0, 0.25);
+        assert!((p - 0.731_058_6).abs() < 1e-6);
+        // U = 0.5 exactly for r = 0x8000_0000: not < 0.5.
+        assert!(!bernoulli_spike(0.5, 0x8000_0000));
+        assert!(bernoulli_spike(0.5, 0x7FFF_FFFF));
+        assert!(!bernoulli_spike(0.0, 0));
+        assert!(bernoulli_spike(1.0, u32::MAX));
+    }
+
+    /// The measured error bound of the `fast` kernels against libm.
+    #[test]
+    fn fast_math_error_bound() {
+        let mut worst_rho = 0.0f32;
+        for i in -4000..=4000 {
+            let u = i as f32 / 1000.0;
+            let d =
+                (fast::firing_probability(u, 1.0, 0.25) - firing_probability(u, 1.0, 0.25)).abs();
+            worst_rho = worst_rho.max(d);
+        }
+        let mut worst_sqrt = 0.0f32;
+        for i in 1..=2000 {
+            let v = i as f32 / 100.0;
+            let exact = libm::sqrtf(v);
+            worst_sqrt = worst_sqrt.max((micromath::F32Ext::sqrt(v) - exact).abs() / exact);
+        }
+        assert!(worst_rho < 2e-3, "rho error {worst_rho}");
+        // Why σ does not use micromath: its sqrt is off by several percent.
+        assert!(
+            worst_sqrt > 0.01 && worst_sqrt < 0.07,
+            "micromath sqrt rel error {worst_sqrt}"
+        );
+    }
 }

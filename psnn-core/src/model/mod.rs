@@ -1,0 +1,327 @@
+//! The `.psnn` model file: decode (zero-copy, no heap, never panics) and encode (for the trainer's export).
+//!
+//! Byte layout (full spec in `psnn-core/FORMAT.md`):
+//! `"PSNN"` · version `u16` LE · numeric tag `u8` (0 = f32, 1 = fixed) · reserved `0u8` · postcard body ·
+//! CRC-32 LE of everything before it. The body is `params: [u32; 5]` (f32 bits or Q16.16 bits of τ, V_th,
+//! λ, σ₀, σ_floor), `n_layers: u8`, `n_heads: u8`, then each trunk layer (input first) and each head as
+//! `n_in: u32, n_out: u32, shift: u8, var_e0: u8, mu: bytes, var: Option<bytes>` (postcard varints).
+//! Weights are presynaptic-major: `mu[j·n_out + i]` is the weight from input j to neuron i.
+
+mod encode;
+mod layer;
+
+pub use encode::{encode, encoded_len, EncodeError};
+pub use layer::LayerView;
+
+use crate::crc::crc32;
+use crate::params::NeuronParams;
+use fixed::types::I16F16;
+use serde::Deserialize;
+
+/// File magic, the first four bytes.
+pub const MAGIC: [u8; 4] = *b"PSNN";
+/// Current format version. Decoders accept versions `1..=FORMAT_VERSION`.
+pub const FORMAT_VERSION: u16 = 1;
+/// Most trunk (hidden) layers a model may have.
+pub const MAX_LAYERS: usize = 4;
+/// Most task heads a model may have.
+pub const MAX_HEADS: usize = 8;
+/// Bytes before the postcard body.
+pub const HEADER_LEN: usize = 8;
+
+/// Numeric representation of a model file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Numeric {
+    /// f32 weights and variances, little-endian IEEE-754.
+    F32,
+    /// `i8` weights with a per-layer power-of-two scale, 4-bit variance codes, Q16.16 parameters.
+    Fixed,
+}
+
+impl Numeric {
+    pub(crate) fn tag(self) -> u8 {
+        match self {
+            Numeric::F32 => 0,
+            Numeric::Fixed => 1,
+        }
+    }
+}
+
+/// One layer as given to [`encode`] (f32, from the trainer). `mu[j * n_out + i]`: input j → neuron i.
+#[derive(Debug, Clone, Copy)]
+pub struct LayerParts<'a> {
+    /// Inputs of the layer.
+    pub n_in: usize,
+    /// Neurons of the layer (class count for a head).
+    pub n_out: usize,
+    /// Posterior means (or point weights), presynaptic-major.
+    pub mu: &'a [f32],
+    /// Posterior variances σ², same layout; `None` for a point-estimate model.
+    pub var: Option<&'a [f32]>,
+}
+
+/// A whole model as given to [`encode`].
+#[derive(Debug, Clone, Copy)]
+pub struct ModelParts<'a> {
+    /// Neuron parameters shared by all layers.
+    pub params: NeuronParams,
+    /// Trunk layers, input first.
+    pub layers: &'a [LayerParts<'a>],
+    /// One head per task; `n_out` is the task's class count.
+    pub heads: &'a [LayerParts<'a>],
+}
+
+/// Why bytes are not a usable model. Every malformed input maps to one of these; decoding never panics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum DecodeError {
+    /// Fewer bytes than a header and a CRC.
+    Truncated,
+    /// The first four bytes are not `"PSNN"`: not a model file.
+    BadMagic,
+    /// Written by a newer format version than this decoder knows.
+    UnsupportedVersion(u16),
+    /// The CRC-32 does not match: the bytes are corrupted.
+    BadCrc,
+    /// Unknown numeric tag in the header.
+    UnknownNumeric(u8),
+    /// The postcard body does not parse (cut short or garbled).
+    Malformed,
+    /// Bytes left over between the body and the CRC.
+    TrailingBytes,
+    /// Zero trunk layers or zero heads.
+    Empty,
+    /// More than [`MAX_LAYERS`] trunk layers or [`MAX_HEADS`] heads.
+    TooManyLayers,
+    /// A layer's `n_in` is not the previous layer's `n_out` (or a width is zero).
+    ShapeMismatch,
+    /// A weight or variance array has the wrong byte length for its shape.
+    BadLength,
+    /// Neuron parameters are not finite or negative where they must not be.
+    InvalidParams,
+    /// A weight or variance is NaN or infinite (f32 models), or a fixed shift is out of range.
+    InvalidValue,
+}
+
+impl core::fmt::Display for DecodeError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            DecodeError::Truncated => f.write_str("model bytes truncated"),
+            DecodeError::BadMagic => f.write_str("not a psnn model (bad magic)"),
+            DecodeError::UnsupportedVersion(v) => {
+                write!(
+                    f,
+                    "model format version {v} is newer than supported {FORMAT_VERSION}"
+                )
+            }
+            DecodeError::BadCrc => f.write_str("model CRC-32 mismatch (corrupted bytes)"),
+            DecodeError::UnknownNumeric(t) => write!(f, "unknown numeric tag {t}"),
+            DecodeError::Malformed => f.write_str("model body malformed"),
+            DecodeError::TrailingBytes => f.write_str("trailing bytes after model body"),
+            DecodeError::Empty => f.write_str("model has no layers or no heads"),
+            DecodeError::TooManyLayers => {
+                f.write_str("model has more layers or heads than supported")
+            }
+            DecodeError::ShapeMismatch => f.write_str("layer shapes do not chain"),
+            DecodeError::BadLength => f.write_str("weight array length does not match its shape"),
+            DecodeError::InvalidParams => f.write_str("invalid neuron parameters"),
+            DecodeError::InvalidValue => f.write_str("non-finite weight or out-of-range scale"),
+        }
+    }
+}
+
+impl core::error::Error for DecodeError {}
+
+/// Neuron parameters in Q16.16 (the fixed path's view of [`NeuronParams`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FixedParams {
+    /// τ.
+    pub tau: I16F16,
+    /// V_th.
+    pub v_th: I16F16,
+    /// λ.
+    pub lambda: I16F16,
+    /// σ₀.
+    pub base_sigma: I16F16,
+    /// σ_floor.
+    pub sigma_floor: I16F16,
+}
+
+#[derive(Deserialize)]
+struct BodyHead {
+    params: [u32; 5],
+    n_layers: u8,
+    n_heads: u8,
+}
+
+#[derive(Deserialize)]
+struct LayerWire<'a> {
+    n_in: u32,
+    n_out: u32,
+    shift: u8,
+    var_e0: u8,
+    mu: &'a [u8],
+    #[serde(borrow)]
+    var: Option<&'a [u8]>,
+}
+
+/// A decoded model borrowing its weights from the byte slice (e.g. `include_bytes!` in flash).
+#[derive(Debug, Clone)]
+pub struct Model<'a> {
+    numeric: Numeric,
+    params: [u32; 5],
+    layers: [LayerView<'a>; MAX_LAYERS],
+    n_layers: usize,
+    heads: [LayerView<'a>; MAX_HEADS],
+    n_heads: usize,
+}
+
+impl<'a> Model<'a> {
+    /// Decode and validate a model. Checks, in order: length, magic, version, CRC-32, body, shapes, values.
+    pub fn decode(bytes: &'a [u8]) -> Result<Model<'a>, DecodeError> {
+        if bytes.len() < HEADER_LEN + 4 {
+            return Err(DecodeError::Truncated);
+        }
+        let (head, rest) = bytes.split_at(HEADER_LEN);
+        if head.get(..4) != Some(&MAGIC[..]) {
+            return Err(DecodeError::BadMagic);
+        }
+        let version = u16::from_le_bytes([head[4], head[5]]);
+        if version == 0 || version > FORMAT_VERSION {
+            return Err(DecodeError::UnsupportedVersion(version));
+        }
+        let (body, crc_bytes) = rest.split_at(rest.len() - 4);
+        let stored = u32::from_le_bytes([crc_bytes[0], crc_bytes[1], crc_bytes[2], crc_bytes[3]]);
+        if crc32(&bytes[..bytes.len() - 4]) != stored {
+            return Err(DecodeError::BadCrc);
+        }
+        let numeric = match head[6] {
+            0 => Numeric::F32,
+            1 => Numeric::Fixed,
+            t => return Err(DecodeError::UnknownNumeric(t)),
+        };
+        let (bh, mut body): (BodyHead, &[u8]) =
+            postcard::take_from_bytes(body).map_err(|_| DecodeError::Malformed)?;
+        let n_layers = usize::from(bh.n_layers);
+        let n_heads = usize::from(bh.n_heads);
+        if n_layers == 0 || n_heads == 0 {
+            return Err(DecodeError::Empty);
+        }
+        if n_layers > MAX_LAYERS || n_heads > MAX_HEADS {
+            return Err(DecodeError::TooManyLayers);
+        }
+        let mut model = Model {
+            numeric,
+            params: bh.params,
+            layers: [LayerView::EMPTY; MAX_LAYERS],
+            n_layers,
+            heads: [LayerView::EMPTY; MAX_HEADS],
+            n_heads,
+        };
+        model.check_params()?;
+        for k in 0..n_layers + n_heads {
+            let (w, rest): (LayerWire<'a>, &'a [u8]) =
+                postcard::take_from_bytes(body).map_err(|_| DecodeError::Malformed)?;
+            body = rest;
+            let view =
+                LayerView::from_wire(numeric, w.n_in, w.n_out, w.shift, w.var_e0, w.mu, w.var)?;
+            let slot = if k < n_layers {
+                model.layers.get_mut(k)
+            } else {
+                model.heads.get_mut(k - n_layers)
+            };
+            *slot.ok_or(DecodeError::TooManyLayers)? = view;
+        }
+        if !body.is_empty() {
+            return Err(DecodeError::TrailingBytes);
+        }
+        model.check_shapes()?;
+        Ok(model)
+    }
+
+    fn check_params(&self) -> Result<(), DecodeError> {
+        let ok = match self.numeric {
+            Numeric::F32 => self.params().is_valid(),
+            Numeric::Fixed => {
+                let q = self.fixed_params();
+                q.tau >= 0 && q.base_sigma >= 0 && q.sigma_floor >= 0
+            }
+        };
+        if ok {
+            Ok(())
+        } else {
+            Err(DecodeError::InvalidParams)
+        }
+    }
+
+    fn check_shapes(&self) -> Result<(), DecodeError> {
+        let mut width = self.n_inputs();
+        for l in self.layers() {
+            if l.n_in() != width {
+                return Err(DecodeError::ShapeMismatch);
+            }
+            width = l.n_out();
+        }
+        if self.heads().iter().any(|h| h.n_in() != width) {
+            return Err(DecodeError::ShapeMismatch);
+        }
+        Ok(())
+    }
+
+    /// The file's numeric representation.
+    #[must_use]
+    pub fn numeric(&self) -> Numeric {
+        self.numeric
+    }
+
+    /// Neuron parameters as f32 (converted from Q16.16 for a fixed model).
+    #[must_use]
+    pub fn params(&self) -> NeuronParams {
+        let p = self.params;
+        let f = |b: u32| match self.numeric {
+            Numeric::F32 => f32::from_bits(b),
+            Numeric::Fixed => I16F16::from_bits(b as i32).to_num::<f32>(),
+        };
+        NeuronParams {
+            tau: f(p[0]),
+            v_th: f(p[1]),
+            lambda: f(p[2]),
+            base_sigma: f(p[3]),
+            sigma_floor: f(p[4]),
+        }
+    }
+
+    /// Neuron parameters in Q16.16 (meaningful for a [`Numeric::Fixed`] model; zero-cost, no float).
+    #[must_use]
+    pub fn fixed_params(&self) -> FixedParams {
+        let q = |b: u32| I16F16::from_bits(b as i32);
+        FixedParams {
+            tau: q(self.params[0]),
+            v_th: q(self.params[1]),
+            lambda: q(self.params[2]),
+            base_sigma: q(self.params[3]),
+            sigma_floor: q(self.params[4]),
+        }
+    }
+
+    /// Trunk layers, input first.
+    #[must_use]
+    pub fn layers(&self) -> &[LayerView<'a>] {
+        self.layers.get(..self.n_layers).unwrap_or(&[])
+    }
+
+    /// Task heads, in task order.
+    #[must_use]
+    pub fn heads(&self) -> &[LayerView<'a>] {
+        self.heads.get(..self.n_heads).unwrap_or(&[])
+    }
+
+    /// Number of inputs of the network (channels).
+    #[must_use]
+    pub fn n_inputs(&self) -> usize {
+        self.layers().first().map_or(0, LayerView::n_in)
+    }
+}
+
+#[cfg(test)]
+mod tests;
