@@ -24,6 +24,8 @@ pub mod mc;
 pub mod model;
 mod params;
 pub mod rng;
+#[cfg(test)]
+mod testutil;
 
 pub use engine::{Engine, EngineError, Mode, Potential, StepError, Window};
 pub use model::{DecodeError, EncodeError, LayerParts, Model, ModelParts, Numeric};

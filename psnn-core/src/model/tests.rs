@@ -1,1 +1,268 @@
+use super::*;
+use crate::testutil::OwnedModel;
+use proptest::prelude::*;
 
+fn small(vcl: bool) -> OwnedModel {
+    OwnedModel::random(3, &[6, 5, 4], &[3, 2], 1.5, vcl)
+}
+
+/// Recompute the trailing CRC after editing a file (to reach the checks behind the CRC).
+fn fix_crc(bytes: &mut [u8]) {
+    let n = bytes.len() - 4;
+    let c = crc32(&bytes[..n]).to_le_bytes();
+    bytes[n..].copy_from_slice(&c);
+}
+
+#[test]
+fn f32_round_trip_is_exact() {
+    for vcl in [false, true] {
+        let m = small(vcl);
+        let bytes = m.encode(Numeric::F32);
+        let d = Model::decode(&bytes).unwrap();
+        assert_eq!(d.numeric(), Numeric::F32);
+        assert_eq!(d.params(), m.params);
+        assert_eq!(d.layers().len(), 2);
+        assert_eq!(d.heads().len(), 2);
+        assert_eq!(d.n_inputs(), 6);
+        for (v, o) in d
+            .layers()
+            .iter()
+            .chain(d.heads())
+            .zip(m.layers.iter().chain(&m.heads))
+        {
+            assert_eq!(
+                (v.n_in(), v.n_out(), v.has_variance()),
+                (o.n_in, o.n_out, vcl)
+            );
+            let mut mu = std::vec![0.0; o.mu.len()];
+            assert_eq!(v.copy_mu_f32(&mut mu), o.mu.len());
+            assert_eq!(mu, o.mu);
+            if let Some(var) = &o.var {
+                let mut got = std::vec![0.0; var.len()];
+                v.copy_var_f32(&mut got);
+                assert_eq!(&got, var);
+            }
+        }
+    }
+}
+
+#[test]
+fn fixed_round_trip_within_quantisation() {
+    let m = small(true);
+    let bytes = m.encode(Numeric::Fixed);
+    let d = Model::decode(&bytes).unwrap();
+    assert_eq!(d.numeric(), Numeric::Fixed);
+    let p = d.params();
+    assert!((p.tau - 0.5).abs() < 1e-4 && (p.sigma_floor - 0.01).abs() < 2e-5);
+    for (v, o) in d
+        .layers()
+        .iter()
+        .chain(d.heads())
+        .zip(m.layers.iter().chain(&m.heads))
+    {
+        let step = libm::ldexpf(1.0, -i32::from(v.shift()));
+        let max = o.mu.iter().fold(0.0f32, |a, w| a.max(w.abs()));
+        // The scale uses the 8-bit range: the largest weight needs more than 6 bits.
+        assert!(max / step > 63.0 && max / step <= 127.0);
+        for (k, &w) in o.mu.iter().enumerate() {
+            assert!((v.mu_f32(k) - w).abs() <= step / 2.0 + 1e-7, "weight {k}");
+        }
+        let var = o.var.as_ref().unwrap();
+        let top = var.iter().fold(0.0f32, |a, &s| a.max(s));
+        for (k, &s) in var.iter().enumerate() {
+            let got = v.var_f32(k);
+            if s > top * libm::exp2f(-7.25) {
+                // Half-octave codes: within a factor 2^(1/4) (plus float slack).
+                let r = got / s;
+                assert!(r > 0.8408 && r < 1.1893, "var {k}: {s} -> {got}");
+            } else {
+                assert!(got <= top * libm::exp2f(-6.9), "small var {k}");
+            }
+        }
+    }
+}
+
+#[test]
+fn fixed_file_is_compact() {
+    // 156->128->128->{20,36,2}: 43,776 weights -> 1 byte each + half a byte of variance code.
+    let m = OwnedModel::random(1, &[156, 128, 128], &[20, 36, 2], 2.0, true);
+    let bytes = m.encode(Numeric::Fixed);
+    assert!(bytes.len() < 43_776 * 3 / 2 + 200, "{} bytes", bytes.len());
+    assert!(Model::decode(&bytes).is_ok());
+    let pe =
+        OwnedModel::random(1, &[156, 128, 128], &[20, 36, 2], 2.0, false).encode(Numeric::Fixed);
+    assert!(pe.len() < 43_776 + 200);
+}
+
+#[test]
+fn header_errors() {
+    let bytes = small(false).encode(Numeric::F32);
+    assert_eq!(Model::decode(&[]).unwrap_err(), DecodeError::Truncated);
+    assert_eq!(
+        Model::decode(&bytes[..11]).unwrap_err(),
+        DecodeError::Truncated
+    );
+    let mut b = bytes.clone();
+    b[0] = b'X';
+    assert_eq!(Model::decode(&b).unwrap_err(), DecodeError::BadMagic);
+    let mut b = bytes.clone();
+    b[4] = 2;
+    fix_crc(&mut b);
+    assert_eq!(
+        Model::decode(&b).unwrap_err(),
+        DecodeError::UnsupportedVersion(2)
+    );
+    let mut b = bytes.clone();
+    b[6] = 7;
+    assert_eq!(Model::decode(&b).unwrap_err(), DecodeError::BadCrc);
+    fix_crc(&mut b);
+    assert_eq!(
+        Model::decode(&b).unwrap_err(),
+        DecodeError::UnknownNumeric(7)
+    );
+    // A body cut short behind a valid CRC.
+    let mut b = bytes[..bytes.len() - 10].to_vec();
+    fix_crc(&mut b);
+    assert_eq!(Model::decode(&b).unwrap_err(), DecodeError::Malformed);
+    // Extra bytes between body and CRC.
+    let mut b = bytes[..bytes.len() - 4].to_vec();
+    b.extend_from_slice(&[0, 0, 0, 0, 0]);
+    fix_crc(&mut b);
+    assert_eq!(Model::decode(&b).unwrap_err(), DecodeError::TrailingBytes);
+    for e in [
+        DecodeError::BadCrc,
+        DecodeError::UnsupportedVersion(9),
+        DecodeError::Malformed,
+    ] {
+        assert!(!std::format!("{e}").is_empty());
+    }
+}
+
+#[test]
+fn every_truncation_is_rejected() {
+    for numeric in [Numeric::F32, Numeric::Fixed] {
+        let bytes = small(true).encode(numeric);
+        for n in 0..bytes.len() {
+            assert!(Model::decode(&bytes[..n]).is_err(), "prefix {n}");
+        }
+    }
+}
+
+/// Every single-byte corruption (each position, several patterns) is caught.
+#[test]
+fn every_single_byte_flip_is_rejected() {
+    for numeric in [Numeric::F32, Numeric::Fixed] {
+        let bytes = small(true).encode(numeric);
+        for pos in 0..bytes.len() {
+            for x in [0x01u8, 0x80, 0xFF, 0x5A] {
+                let mut b = bytes.clone();
+                b[pos] ^= x;
+                assert!(Model::decode(&b).is_err(), "pos {pos} xor {x:#x}");
+            }
+        }
+    }
+}
+
+#[test]
+fn encode_errors() {
+    let m = small(false);
+    m.with_parts(|p| {
+        let mut buf = [0u8; 16];
+        let need = encoded_len(p, Numeric::F32);
+        assert_eq!(
+            encode(p, Numeric::F32, &mut buf),
+            Err(EncodeError::BufferTooSmall { needed: need })
+        );
+        let mut bad = *p;
+        bad.heads = &[];
+        assert_eq!(
+            encode(&bad, Numeric::F32, &mut buf),
+            Err(EncodeError::Empty)
+        );
+        let mut bad = *p;
+        bad.params.tau = f32::NAN;
+        assert_eq!(
+            encode(&bad, Numeric::F32, &mut buf),
+            Err(EncodeError::InvalidParams)
+        );
+        let mut bad = *p;
+        let swapped = [p.layers[1], p.layers[0]];
+        bad.layers = &swapped;
+        assert_eq!(
+            encode(&bad, Numeric::F32, &mut buf),
+            Err(EncodeError::ShapeMismatch)
+        );
+        let mut bad = *p;
+        let short = [
+            LayerParts {
+                mu: &p.layers[0].mu[1..],
+                ..p.layers[0]
+            },
+            p.layers[1],
+        ];
+        bad.layers = &short;
+        assert_eq!(
+            encode(&bad, Numeric::F32, &mut buf),
+            Err(EncodeError::BadLength)
+        );
+        let nan = [f32::NAN; 30];
+        let mut bad = *p;
+        let l0 = [
+            LayerParts {
+                mu: &nan,
+                ..p.layers[0]
+            },
+            p.layers[1],
+        ];
+        bad.layers = &l0;
+        assert_eq!(
+            encode(&bad, Numeric::F32, &mut buf),
+            Err(EncodeError::InvalidValue)
+        );
+    });
+}
+
+#[test]
+fn encoding_is_deterministic_and_versioned() {
+    let a = small(true).encode(Numeric::Fixed);
+    let b = small(true).encode(Numeric::Fixed);
+    assert_eq!(a, b);
+    assert_eq!(&a[..4], b"PSNN");
+    assert_eq!(u16::from_le_bytes([a[4], a[5]]), FORMAT_VERSION);
+    assert_eq!(a[6], 1);
+}
+
+proptest! {
+    #[test]
+    fn arbitrary_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..512)) {
+        let _ = Model::decode(&bytes);
+        let mut b = bytes.clone();
+        if b.len() >= 12 {
+            b[..4].copy_from_slice(b"PSNN");
+            b[4] = 1;
+            b[5] = 0;
+            fix_crc(&mut b);
+            let _ = Model::decode(&b);
+        }
+    }
+
+    /// Mutations behind a valid CRC reach the body parser and the shape checks: never a panic,
+    /// and whatever decodes runs an engine step without panicking either.
+    #[test]
+    fn mutated_models_never_panic(pos in 8usize..400, val in any::<u8>(), cut in 0usize..64) {
+        let bytes = small(true).encode(Numeric::Fixed);
+        let mut b = bytes.clone();
+        let p = pos % (b.len() - 4);
+        b[p] = val;
+        let keep = b.len() - 4 - cut.min(b.len() - 12);
+        let mut b = b[..keep].to_vec();
+        b.extend_from_slice(&[0; 4]);
+        fix_crc(&mut b);
+        if let Ok(m) = Model::decode(&b) {
+            if let Ok(mut e) = crate::Engine::<fixed::types::I16F16, 4, 64, 64>::new(&m, 0, crate::Mode::Stochastic, 1) {
+                let _ = e.step(&[0, 1, 2]);
+                let _ = e.prediction();
+            }
+        }
+    }
+}
