@@ -86,6 +86,7 @@ fn hand_worked_trace_fixed() {
 
 /// The CORE CONTRACT written out densely (as the trainer does): the engine must match it bit for bit,
 /// including the PRNG word order.
+#[cfg(not(feature = "fast-math"))]
 fn contract_forward(
     m: &OwnedModel,
     head: usize,
