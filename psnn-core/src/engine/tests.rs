@@ -1,6 +1,5 @@
 #![allow(clippy::needless_range_loop)] // index loops mirror the contract's formulas
 use super::*;
-use crate::lif;
 use crate::mc::mc_vote;
 use crate::model::{encode, encoded_len, LayerParts, ModelParts, Numeric};
 use crate::rng::{Rng, Xoshiro128PlusPlus};
@@ -93,6 +92,7 @@ fn contract_forward(
     window: &[Vec<u16>],
     seed: u64,
 ) -> Vec<Vec<Vec<f32>>> {
+    use crate::lif;
     let p = m.params;
     let mut rng = Xoshiro128PlusPlus::seed_from_u64(seed);
     let layers: Vec<_> = m
