@@ -11,9 +11,8 @@
 //! [`SeedableRng::from_seed`] is replaced by `seed_from_u64(0)`, again as `rand_xoshiro` does.
 
 use core::convert::Infallible;
-use rand_core::{SeedableRng, TryRng};
-
-pub use rand_core::Rng;
+use rand_core::TryRng;
+pub use rand_core::{Rng, SeedableRng};
 
 /// xoshiro128++ 1.0: 128-bit state, period 2¹²⁸ − 1, output `rotl(s0 + s3, 7) + s0`.
 #[derive(Debug, Clone, PartialEq, Eq)]
