@@ -74,18 +74,23 @@ impl Potential for f32 {
         rng: &mut Xoshiro128PlusPlus,
     ) -> usize {
         let n_out = layer.n_out();
-        let has_var = layer.has_variance();
+        // σ only matters for the stochastic rule: deterministic mode skips the variance sum.
+        let need_var = layer.has_variance() && mode == Mode::Stochastic;
         let mut prev = prev_spikes.iter().peekable();
         let mut n = 0;
         for (i, u) in u.iter_mut().take(n_out).enumerate() {
             let spiked_prev = prev.next_if(|&&s| usize::from(s) == i).is_some();
             let mut current = 0.0f32;
             let mut vs = 0.0f32;
-            for j in input.clone() {
-                let k = j * n_out + i;
-                current += layer.mu_at(k);
-                if has_var {
+            if need_var {
+                for j in input.clone() {
+                    let k = j * n_out + i;
+                    current += layer.mu_at(k);
                     vs += layer.var_at(k);
+                }
+            } else {
+                for j in input.clone() {
+                    current += layer.mu_at(j * n_out + i);
                 }
             }
             *u = lif::membrane(*u, spiked_prev, p.tau, current);
@@ -152,7 +157,11 @@ impl Potential for I16F16 {
     ) -> usize {
         let n_out = layer.n_out();
         let has_var = layer.has_variance();
+        let need_var = has_var && mode == Mode::Stochastic;
         let shift = layer.shift();
+        // σ² of each 4-bit code for this layer (Q8.24 bits), so the inner loop is one load and one add.
+        let lut: [u32; 16] =
+            core::array::from_fn(|c| q::variance_from_code(layer.var_e0(), c as u8).to_bits());
         // A point-estimate layer's σ is the same for every neuron and step: one square root per step.
         let const_sigma = q::escape_sigma(p.base_sigma, U8F24::ZERO, p.sigma_floor);
         let mut prev = prev_spikes.iter().peekable();
@@ -160,14 +169,20 @@ impl Potential for I16F16 {
         for (i, u) in u.iter_mut().take(n_out).enumerate() {
             let spiked_prev = prev.next_if(|&&s| usize::from(s) == i).is_some();
             let mut acc = 0i32;
-            let mut vs = U8F24::ZERO;
-            for j in input.clone() {
-                let k = j * n_out + i;
-                acc = acc.saturating_add(i32::from(layer.code_at(k)));
-                if has_var {
-                    vs = vs.saturating_add(layer.var_q_at(k));
+            let mut vs = 0u32;
+            if need_var {
+                for j in input.clone() {
+                    let k = j * n_out + i;
+                    acc = acc.saturating_add(i32::from(layer.code_at(k)));
+                    let c = usize::from(layer.var_code_at(k));
+                    vs = vs.saturating_add(lut.get(c).copied().unwrap_or(0));
+                }
+            } else {
+                for j in input.clone() {
+                    acc = acc.saturating_add(i32::from(layer.code_at(j * n_out + i)));
                 }
             }
+            let vs = U8F24::from_bits(vs);
             *u = q::membrane(*u, spiked_prev, p.tau, q::current_from_codes(acc, shift));
             let o = match mode {
                 Mode::Deterministic => q::deterministic_spike(*u, p.v_th),

@@ -194,8 +194,8 @@ impl<'a> LayerView<'a> {
     }
 
     /// Fixed σ² `k` in Q8.24.
-    #[inline(always)]
-    pub(crate) fn var_q_at(&self, k: usize) -> fixed::types::U8F24 {
+    #[must_use]
+    pub fn var_q(&self, k: usize) -> fixed::types::U8F24 {
         variance_from_code(self.var_e0, self.var_code_at(k))
     }
 
