@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# The project's one test command (README): lints, host tests, no_std cross builds and the 32-bit ARM
-# cross test under qemu-user. Toolchain setup is in .ci/run (see embedded-recipe.md).
+# The project's one test command (README): lints, host tests, no_std cross builds, and the 32-bit ARM
+# and big-endian PowerPC cross tests under qemu-user. Toolchain setup is in .ci/run (see embedded-recipe.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export CARGO_BUILD_JOBS="${CARGO_BUILD_JOBS:-2}"
@@ -22,6 +22,11 @@ echo "== 32-bit ARM cross test under qemu-user"
 export CARGO_TARGET_ARMV7_UNKNOWN_LINUX_GNUEABIHF_LINKER=arm-linux-gnueabihf-gcc
 export CARGO_TARGET_ARMV7_UNKNOWN_LINUX_GNUEABIHF_RUNNER="qemu-arm -L /usr/arm-linux-gnueabihf"
 cargo test -p psnn-core --target armv7-unknown-linux-gnueabihf
+
+echo "== big-endian PowerPC cross test under qemu-user (the model format is explicitly little-endian)"
+export CARGO_TARGET_POWERPC_UNKNOWN_LINUX_GNU_LINKER=powerpc-linux-gnu-gcc
+export CARGO_TARGET_POWERPC_UNKNOWN_LINUX_GNU_RUNNER="qemu-ppc -L /usr/powerpc-linux-gnu"
+cargo test -p psnn-core --target powerpc-unknown-linux-gnu
 
 echo "== bench compiles"
 cargo bench -p psnn-tests --bench core --no-run
