@@ -17,6 +17,7 @@ cargo test -p psnn-core --features fast-math
 echo "== no_std builds (the sysroots have no std: building is the proof)"
 cargo build -p psnn-core --target thumbv7em-none-eabihf
 cargo build -p psnn-core --target thumbv6m-none-eabi
+bash scripts/check-nofloat.sh
 
 echo "== 32-bit ARM cross test under qemu-user"
 export CARGO_TARGET_ARMV7_UNKNOWN_LINUX_GNUEABIHF_LINKER=arm-linux-gnueabihf-gcc

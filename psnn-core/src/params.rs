@@ -29,9 +29,48 @@ impl NeuronParams {
             self.base_sigma,
             self.sigma_floor,
         ];
-        all.iter().all(|x| x.is_finite())
-            && self.tau >= 0.0
-            && self.base_sigma >= 0.0
-            && self.sigma_floor >= 0.0
+        all.iter().all(|&x| finite_bits(x))
+            && nonneg_bits(self.tau)
+            && nonneg_bits(self.base_sigma)
+            && nonneg_bits(self.sigma_floor)
+    }
+}
+
+// Bit tests instead of float comparisons, so decoding links no soft-float routine on an FPU-less core.
+
+/// `x` is neither infinite nor NaN.
+pub(crate) fn finite_bits(x: f32) -> bool {
+    x.to_bits() & 0x7F80_0000 != 0x7F80_0000
+}
+
+/// `x` is finite and `≥ 0` (−0 included).
+pub(crate) fn nonneg_bits(x: f32) -> bool {
+    let b = x.to_bits();
+    finite_bits(x) && (b >> 31 == 0 || b == 0x8000_0000)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bit_tests_match_float_semantics() {
+        for x in [
+            0.0f32,
+            -0.0,
+            1.0,
+            -1.0,
+            f32::MIN_POSITIVE,
+            -f32::MIN_POSITIVE,
+            f32::MAX,
+            f32::MIN,
+            1e-45,
+        ] {
+            assert_eq!(finite_bits(x), x.is_finite(), "{x}");
+            assert_eq!(nonneg_bits(x), x >= 0.0, "{x}");
+        }
+        for x in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, -f32::NAN] {
+            assert!(!finite_bits(x) && !nonneg_bits(x));
+        }
     }
 }

@@ -2,6 +2,7 @@
 
 use super::{DecodeError, Numeric};
 use crate::lif::fixed::variance_from_code;
+use crate::params::{finite_bits, nonneg_bits};
 
 /// Largest allowed fixed weight shift (`w = q·2^−shift`).
 pub const MAX_SHIFT: u8 = 24;
@@ -65,8 +66,12 @@ impl<'a> LayerView<'a> {
         };
         match numeric {
             Numeric::F32 => {
-                let finite = |b: &[u8]| b.chunks_exact(4).all(|c| word(c).is_finite());
-                if !finite(mu) || !var.is_none_or(|v| v.chunks_exact(4).all(|c| word(c) >= 0.0)) {
+                let finite = |b: &[u8]| b.chunks_exact(4).all(|c| finite_bits(word(c)));
+                let var_ok = |v: &[u8]| {
+                    v.chunks_exact(4)
+                        .all(|c| finite_bits(word(c)) && nonneg_bits(word(c)))
+                };
+                if !finite(mu) || !var.is_none_or(var_ok) {
                     return Err(DecodeError::InvalidValue);
                 }
                 if shift != 0 || var_e0 != 0 {
