@@ -29,6 +29,6 @@ export CARGO_TARGET_POWERPC_UNKNOWN_LINUX_GNU_LINKER=powerpc-linux-gnu-gcc
 export CARGO_TARGET_POWERPC_UNKNOWN_LINUX_GNU_RUNNER="qemu-ppc -L /usr/powerpc-linux-gnu"
 cargo test -p psnn-core --target powerpc-unknown-linux-gnu
 
-echo "== bench compiles"
-cargo bench -p psnn-tests --bench core --no-run
+# The criterion bench (tests/benches/core.rs) is type-checked by clippy --all-targets above;
+# run it with: cargo bench -p psnn-tests --bench core
 echo "all checks passed"
