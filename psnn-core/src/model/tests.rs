@@ -266,3 +266,61 @@ proptest! {
         }
     }
 }
+
+/// A tiny fixed VCL model written by format version 1, byte for byte: a format change that would stop
+/// old files from decoding (or change what they mean) fails here.
+fn golden_parts<R>(f: impl FnOnce(&ModelParts<'_>) -> R) -> R {
+    let mu1 = [0.5f32, -0.25, 0.125, 1.0];
+    let var1 = [0.25f32, 0.0, 0.0625, 0.0001];
+    let mu2 = [0.75f32, -0.75];
+    let layers = [LayerParts {
+        n_in: 2,
+        n_out: 2,
+        mu: &mu1,
+        var: Some(&var1),
+    }];
+    let heads = [LayerParts {
+        n_in: 2,
+        n_out: 1,
+        mu: &mu2,
+        var: None,
+    }];
+    f(&ModelParts {
+        params: crate::testutil::PARAMS,
+        layers: &layers,
+        heads: &heads,
+    })
+}
+
+#[test]
+fn golden_v1_file() {
+    let bytes = golden_parts(|p| {
+        let mut buf = std::vec![0u8; encoded_len(p, Numeric::Fixed)];
+        encode(p, Numeric::Fixed, &mut buf).unwrap();
+        buf
+    });
+    let golden: &[u8] = &GOLDEN_V1;
+    assert_eq!(bytes, golden);
+    let m = Model::decode(golden).unwrap();
+    let l = &m.layers()[0];
+    assert_eq!((l.shift(), l.var_e0()), (6, 4));
+    assert_eq!(
+        [l.mu_f32(0), l.mu_f32(1), l.mu_f32(2), l.mu_f32(3)],
+        [0.5, -0.25, 0.125, 1.0]
+    );
+    // 1e-4 lies more than 7 octaves below the largest variance: code 15 (zero).
+    assert_eq!(
+        [l.var_f32(0), l.var_f32(1), l.var_f32(2), l.var_f32(3)],
+        [0.25, 0.0, 0.0625, 0.0]
+    );
+    assert_eq!(m.heads()[0].mu_f32(1), -0.75);
+}
+
+/// Hand-checked against FORMAT.md: "PSNN", v1, fixed; params τ 0.5 = 32768 (80 80 02), V_th 65536
+/// (80 80 04), λ 13107 (b3 66), σ₀ 16384 (80 80 01), floor 655 (8f 05); 1 layer, 1 head; layer 2×2,
+/// shift 6, e0 4, μ codes 32 −16 8 64, σ² nibbles (0,15) (4,15); head 2×1, shift 7, μ 96 −96, no σ²; CRC.
+const GOLDEN_V1: [u8; 48] = [
+    0x50, 0x53, 0x4e, 0x4e, 0x01, 0x00, 0x01, 0x00, 0x80, 0x80, 0x02, 0x80, 0x80, 0x04, 0xb3, 0x66,
+    0x80, 0x80, 0x01, 0x8f, 0x05, 0x01, 0x01, 0x02, 0x02, 0x06, 0x04, 0x04, 0x20, 0xf0, 0x08, 0x40,
+    0x01, 0x02, 0xf0, 0xf4, 0x02, 0x01, 0x07, 0x00, 0x02, 0x60, 0xa0, 0x00, 0x04, 0xec, 0x07, 0x88,
+];
