@@ -64,19 +64,19 @@ fn varint_len(mut v: u32) -> usize {
 }
 
 fn bytes_len(n: usize) -> usize {
-    varint_len(n as u32) + n
+    varint_len(n as u32).saturating_add(n)
 }
 
 fn mu_bytes(numeric: Numeric, n: usize) -> usize {
     match numeric {
-        Numeric::F32 => 4 * n,
+        Numeric::F32 => n.saturating_mul(4),
         Numeric::Fixed => n,
     }
 }
 
 fn var_bytes(numeric: Numeric, n: usize) -> usize {
     match numeric {
-        Numeric::F32 => 4 * n,
+        Numeric::F32 => n.saturating_mul(4),
         Numeric::Fixed => n.div_ceil(2),
     }
 }
@@ -97,21 +97,20 @@ pub fn encoded_len(parts: &ModelParts<'_>, numeric: Numeric) -> usize {
         .iter()
         .map(|&b| varint_len(b))
         .sum();
-    let layers: usize = parts
+    let layers = parts
         .layers
         .iter()
         .chain(parts.heads)
-        .map(|l| {
-            let n = l.n_in * l.n_out;
-            varint_len(l.n_in as u32)
-                + varint_len(l.n_out as u32)
-                + 2
-                + bytes_len(mu_bytes(numeric, n))
-                + 1
-                + l.var.map_or(0, |_| bytes_len(var_bytes(numeric, n)))
-        })
-        .sum();
-    HEADER_LEN + params + 2 + layers + 4
+        .fold(0usize, |acc, l| {
+            // Saturating: absurd shapes give a huge length (and `encode` rejects them) instead of a panic.
+            let n = l.n_in.saturating_mul(l.n_out);
+            let var = l.var.map_or(0, |_| bytes_len(var_bytes(numeric, n)));
+            let fixed = varint_len(l.n_in as u32) + varint_len(l.n_out as u32) + 3;
+            acc.saturating_add(fixed)
+                .saturating_add(bytes_len(mu_bytes(numeric, n)))
+                .saturating_add(var)
+        });
+    (HEADER_LEN + params + 2 + 4).saturating_add(layers)
 }
 
 fn validate(parts: &ModelParts<'_>) -> Result<(), EncodeError> {

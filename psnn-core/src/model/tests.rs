@@ -223,6 +223,30 @@ fn encode_errors() {
 }
 
 #[test]
+fn absurd_shapes_are_errors_not_panics() {
+    let huge = [LayerParts {
+        n_in: usize::MAX,
+        n_out: 3,
+        mu: &[],
+        var: Some(&[]),
+    }];
+    let heads = [LayerParts {
+        n_in: 3,
+        n_out: 1,
+        mu: &[0.0; 3],
+        var: None,
+    }];
+    let p = ModelParts {
+        params: crate::testutil::PARAMS,
+        layers: &huge,
+        heads: &heads,
+    };
+    assert_eq!(encoded_len(&p, Numeric::F32), usize::MAX);
+    let mut buf = [0u8; 64];
+    assert!(encode(&p, Numeric::Fixed, &mut buf).is_err());
+}
+
+#[test]
 fn encoding_is_deterministic_and_versioned() {
     let a = small(true).encode(Numeric::Fixed);
     let b = small(true).encode(Numeric::Fixed);
