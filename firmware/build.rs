@@ -13,12 +13,22 @@ fn main() {
     println!("cargo:rustc-link-arg-bins=--nmagic");
     println!("cargo:rustc-link-arg-bins=-Tlink.x");
 
+    // The M0+ has no FPU: it always runs the fixed-point model; the M4F runs f32 unless `fixed` is on.
+    println!("cargo::rustc-check-cfg=cfg(psnn_fixed)");
+    let fixed = target.starts_with("thumbv6m") || env::var_os("CARGO_FEATURE_FIXED").is_some();
+    if fixed {
+        println!("cargo:rustc-cfg=psnn_fixed");
+    }
+
     let assets = env::var("PSNN_FW_ASSETS").map(PathBuf::from).unwrap_or_else(|_| PathBuf::from("assets"));
     println!("cargo:rerun-if-env-changed=PSNN_FW_ASSETS");
-    for name in ["model-f32.psnn", "model-fixed.psnn", "samples.bin"] {
+    let model = if fixed { "model-fixed.psnn" } else { "model-f32.psnn" };
+    for (name, dest) in [(model, "model.psnn"), ("samples.bin", "samples.bin")] {
         let src = assets.join(name);
         println!("cargo:rerun-if-changed={}", src.display());
-        let bytes = fs::read(&src).unwrap_or_else(|e| panic!("firmware asset {}: {e} (run `psnn-cli export-firmware`)", src.display()));
-        fs::write(out.join(name), bytes).unwrap();
+        let bytes = fs::read(&src).unwrap_or_else(|e| {
+            panic!("firmware asset {}: {e} (regenerate with `psnn-cli export-firmware`)", src.display())
+        });
+        fs::write(out.join(dest), bytes).unwrap();
     }
 }

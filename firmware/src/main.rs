@@ -1,28 +1,131 @@
+//! psnn-core on a Cortex-M: decode the embedded model, replay the embedded windows timestep by
+//! timestep (stochastic, then deterministic), report every window's spike counts over semihosting,
+//! then the measured stack peak. Exit status 0 on success.
+//!
+//! One line per (window, mode), integers only, compared bit for bit with host psnn-core by
+//! `tests/tests/firmware_qemu.rs`:
+//! `W <i> <S|D> task <t> label <l> pred <p> h <spikes per trunk layer…> c <head counts…>`
 #![no_std]
 #![no_main]
 
 use cortex_m_rt::entry;
-use semihosting::{println, process};
+use psnn_core::vectors::Vectors;
+use psnn_core::{Engine, Mode, Model};
+use semihosting::{print, println, process};
 
+#[cfg(psnn_fixed)]
+type Pot = psnn_core::I16F16;
+#[cfg(not(psnn_fixed))]
+type Pot = f32;
+
+/// The benchmark network: two trunk layers of ≤ 128 neurons, heads of ≤ 36 classes.
+type Net<'m> = Engine<'m, Pot, 2, 128, 36>;
+
+static MODEL: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/model.psnn"));
+static VECTORS: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/samples.bin"));
+
+/// Start of a measured region (instruction counts under QEMU's plugin). Distinct bodies so LLVM
+/// does not merge the two markers.
 #[inline(never)]
 #[no_mangle]
 pub extern "C" fn psnn_mark_begin(x: u32) -> u32 {
     core::hint::black_box(x.wrapping_add(0x5a))
 }
+
+/// End of a measured region.
 #[inline(never)]
 #[no_mangle]
 pub extern "C" fn psnn_mark_end(x: u32) -> u32 {
     core::hint::black_box(x ^ 0xa5a5)
 }
 
+fn fail(what: &str, err: &dyn core::fmt::Display) -> ! {
+    println!("error: {}: {}", what, err);
+    process::exit(1)
+}
+
 #[entry]
 fn main() -> ! {
-    let mut u = 0.0f32;
-    psnn_mark_begin(1);
-    for i in 0..100 {
-        u = psnn_core::lif::membrane(u, false, 0.5, i as f32);
+    let model = match Model::decode(MODEL) {
+        Ok(m) => m,
+        Err(e) => fail("model", &e),
+    };
+    let vectors = match Vectors::parse(VECTORS) {
+        Ok(v) => v,
+        Err(e) => fail("vectors", &e),
+    };
+    let mut net: Net<'_> = match Engine::new(&model, 0, Mode::Stochastic, 0) {
+        Ok(n) => n,
+        Err(e) => fail("engine", &e),
+    };
+    println!(
+        "psnn firmware: {} numeric, {} layers, {} heads, {} windows",
+        if cfg!(psnn_fixed) { "fixed" } else { "f32" },
+        model.layers().len(),
+        model.heads().len(),
+        vectors.len()
+    );
+    let mut buf = [0u16; 256];
+    for (i, w) in vectors.iter().enumerate() {
+        for (mode, tag) in [(Mode::Stochastic, "S"), (Mode::Deterministic, "D")] {
+            if let Err(e) = net.select_head(usize::from(w.task), u64::from(w.seed)) {
+                fail("head", &e);
+            }
+            net.set_mode(mode);
+            psnn_mark_begin(i as u32);
+            for ch in w.steps() {
+                let n = ch.len().min(buf.len());
+                for (d, &c) in buf.iter_mut().zip(ch) {
+                    *d = u16::from(c);
+                }
+                if let Err(e) = net.step(&buf[..n]) {
+                    fail("step", &e);
+                }
+            }
+            psnn_mark_end(i as u32);
+            print!(
+                "W {} {} task {} label {} pred {} h",
+                i,
+                tag,
+                w.task,
+                w.label,
+                net.prediction()
+            );
+            for l in 0..model.layers().len() {
+                print!(" {}", net.layer(l).map_or(0, |s| s.total_spikes()));
+            }
+            print!(" c");
+            for c in net.counts() {
+                print!(" {}", c);
+            }
+            println!();
+        }
     }
-    psnn_mark_end(2);
-    println!("u = {}", u);
+    println!("stack peak {} bytes", stack::peak_bytes());
+    println!("engine state {} bytes", core::mem::size_of::<Net<'_>>());
     process::exit(0)
+}
+
+/// Peak stack use by stack painting: cortex-m-rt's `paint-stack` fills the stack with a pattern at
+/// reset; the lowest word that no longer holds it marks the deepest the stack has grown.
+mod stack {
+    const PAINT: u32 = 0xCCCC_CCCC;
+
+    extern "C" {
+        static _stack_start: u32;
+        static _stack_end: u32;
+    }
+
+    pub fn peak_bytes() -> usize {
+        // SAFETY: the linker script defines both symbols as the bounds of the stack region, which is
+        // mapped RAM; reading words inside it with volatile loads has no side effects.
+        unsafe {
+            let top = core::ptr::addr_of!(_stack_start) as usize;
+            let mut p = core::ptr::addr_of!(_stack_end) as usize;
+            while p < top && core::ptr::read_volatile(p as *const u32) == PAINT {
+                p += 4;
+            }
+            top - p
+        }
+    }
 }
