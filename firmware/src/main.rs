@@ -4,7 +4,7 @@
 //!
 //! One line per (window, mode), integers only, compared bit for bit with host psnn-core by
 //! `tests/tests/firmware_qemu.rs`:
-//! `W <i> <S|D> task <t> label <l> pred <p> h <spikes per trunk layer…> c <head counts…>`
+//! `W <i> <S|D> task <t> label <l> steps <n> in <input spikes> pred <p> h <spikes per trunk layer…> c <head counts…>`
 #![no_std]
 #![no_main]
 
@@ -50,6 +50,7 @@ fn main() -> ! {
         Ok(m) => m,
         Err(e) => fail("model", &e),
     };
+    let after_decode = stack::peak_bytes();
     let vectors = match Vectors::parse(VECTORS) {
         Ok(v) => v,
         Err(e) => fail("vectors", &e),
@@ -58,6 +59,7 @@ fn main() -> ! {
         Ok(n) => n,
         Err(e) => fail("engine", &e),
     };
+    let after_setup = stack::peak_bytes();
     println!(
         "psnn firmware: {} numeric, {} layers, {} heads, {} windows",
         if cfg!(psnn_fixed) { "fixed" } else { "f32" },
@@ -72,8 +74,10 @@ fn main() -> ! {
                 fail("head", &e);
             }
             net.set_mode(mode);
+            let mut n_in = 0u32;
             psnn_mark_begin(i as u32);
             for ch in w.steps() {
+                n_in += ch.len() as u32;
                 let n = ch.len().min(buf.len());
                 for (d, &c) in buf.iter_mut().zip(ch) {
                     *d = u16::from(c);
@@ -84,11 +88,13 @@ fn main() -> ! {
             }
             psnn_mark_end(i as u32);
             print!(
-                "W {} {} task {} label {} pred {} h",
+                "W {} {} task {} label {} steps {} in {} pred {} h",
                 i,
                 tag,
                 w.task,
                 w.label,
+                w.n_steps(),
+                n_in,
                 net.prediction()
             );
             for l in 0..model.layers().len() {
@@ -101,7 +107,12 @@ fn main() -> ! {
             println!();
         }
     }
-    println!("stack peak {} bytes", stack::peak_bytes());
+    println!(
+        "stack peak {} bytes (after decode {}, after setup {})",
+        stack::peak_bytes(),
+        after_decode,
+        after_setup
+    );
     println!("engine state {} bytes", core::mem::size_of::<Net<'_>>());
     process::exit(0)
 }

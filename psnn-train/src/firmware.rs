@@ -134,11 +134,19 @@ fn replay<T: psnn_core::Potential>(model: &Model<'_>, vectors: &Vectors<'_>) -> 
         for (mode, tag) in [(Mode::Stochastic, "S"), (Mode::Deterministic, "D")] {
             net.select_head(usize::from(w.task), u64::from(w.seed)).map_err(AssetError::Engine)?;
             net.set_mode(mode);
+            let mut n_in = 0;
             for ch in w.steps() {
                 let buf: Vec<u16> = ch.iter().map(|&c| u16::from(c)).collect();
+                n_in += buf.len();
                 net.step(&buf).map_err(AssetError::Step)?;
             }
-            let mut line = format!("W {i} {tag} task {} label {} pred {} h", w.task, w.label, net.prediction());
+            let mut line = format!(
+                "W {i} {tag} task {} label {} steps {} in {n_in} pred {} h",
+                w.task,
+                w.label,
+                w.n_steps(),
+                net.prediction()
+            );
             for l in 0..model.layers().len() {
                 let _ = write!(line, " {}", net.layer(l).map_or(0, |s| s.total_spikes()));
             }

@@ -83,7 +83,9 @@ fn windows() -> Vec<u8> {
 #[test]
 #[ignore = "needs qemu-system-arm and the thumb targets; run by scripts/test.sh"]
 fn firmware_matches_host_bit_for_bit() {
-    let dir = std::env::temp_dir().join(format!("psnn-fw-test-{}", std::process::id()));
+    // PSNN_FW_KEEP_ASSETS=DIR keeps the generated assets (e.g. for `firmware/footprint.py DIR`).
+    let keep = std::env::var_os("PSNN_FW_KEEP_ASSETS").map(PathBuf::from);
+    let dir = keep.clone().unwrap_or_else(|| std::env::temp_dir().join(format!("psnn-fw-test-{}", std::process::id())));
     let f32_model = random_model(Numeric::F32);
     let fixed_model = random_model(Numeric::Fixed);
     let vectors = windows();
@@ -100,5 +102,7 @@ fn firmware_matches_host_bit_for_bit() {
         let got: Vec<String> = run_firmware(&dir, target, fixed).into_iter().filter(|l| l.starts_with("W ")).collect();
         assert_eq!(got, expected, "{target} (fixed: {fixed}) differs from host psnn-core");
     }
-    let _ = std::fs::remove_dir_all(&dir);
+    if keep.is_none() {
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
