@@ -26,6 +26,7 @@ mod params;
 pub mod rng;
 #[cfg(test)]
 mod testutil;
+pub mod vectors;
 
 pub use engine::{Engine, EngineError, Mode, Potential, StepError, Window};
 /// The fixed path's Q16.16 (potentials, parameters) and Q8.24 (variances, probabilities) types.

@@ -3,6 +3,7 @@
 #![forbid(unsafe_code)]
 
 pub mod data;
+pub mod firmware;
 pub mod learner;
 pub mod metrics;
 pub mod optim;
