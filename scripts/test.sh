@@ -29,6 +29,12 @@ export CARGO_TARGET_POWERPC_UNKNOWN_LINUX_GNU_LINKER=powerpc-linux-gnu-gcc
 export CARGO_TARGET_POWERPC_UNKNOWN_LINUX_GNU_RUNNER="qemu-ppc -L /usr/powerpc-linux-gnu"
 cargo test -p psnn-core --target powerpc-unknown-linux-gnu
 
+echo "== firmware under qemu-system-arm: bit-identical to host psnn-core (M4F f32, M4F fixed, M0 fixed)"
+(cd firmware && cargo fmt -- --check)
+(cd firmware && env -u RUSTFLAGS cargo clippy --release -- -D warnings)
+(cd firmware && env -u RUSTFLAGS cargo clippy --release --target thumbv6m-none-eabi -- -D warnings)
+cargo test -p psnn-tests --test firmware_qemu -- --ignored
+
 # The criterion bench (tests/benches/core.rs) is type-checked by clippy --all-targets above;
 # run it with: cargo bench -p psnn-tests --bench core
 echo "all checks passed"
