@@ -44,4 +44,10 @@ pub trait ContinualLearner: Send {
 
     /// Parameters of the task heads (reported separately).
     fn head_params(&self) -> usize;
+
+    /// The trained PSNN, for methods that have one (lets the runner export it and evaluate it through
+    /// psnn-core). `None` for ANN methods.
+    fn psnn_network(&self) -> Option<&crate::psnn::Network> {
+        None
+    }
 }

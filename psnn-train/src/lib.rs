@@ -5,3 +5,4 @@
 pub mod data;
 pub mod learner;
 pub mod optim;
+pub mod psnn;

@@ -1,0 +1,262 @@
+//! Backpropagation through time with the straight-through Bernoulli estimator.
+//!
+//! Forward samples `o ~ Bernoulli(ρ)`; backward treats `o` as `ρ` (straight-through), so
+//! `∂o/∂u = ρ(1−ρ)/σ` and `∂o/∂σ = −ρ(1−ρ)(u−V_th)/σ²`; σ depends on the weight variances through
+//! `σ = sqrt(σ₀² + Σ σ²_w·o)` (`∂σ/∂S = 1/(2σ)`, zero where the floor is active), which is how σ_w is
+//! learnt by backprop. The reset factor `(1 − o(t−1))` of the membrane recurrence is **detached**:
+//! `∂u(t)/∂u(t−1) = τ(1 − o(t−1))` with `o` a constant, and no gradient flows into `o(t−1)` through the
+//! reset (the usual choice for iterative LIF; the reset derivative is `−τu(t−1)`, large and of
+//! arbitrary sign right after threshold crossings, and made training unstable in the literature).
+//! `Σσ²o` is differentiated as linear in `o` (`o² = o` for binary spikes).
+
+use super::config::PsnnConfig;
+use super::forward::{ActiveSource, Forward, LayerTape};
+use super::network::{Layer, Network};
+use crate::data::SpikeTrain;
+
+/// Gradient of one layer: w.r.t. μ and (Gaussian layers) w.r.t. σ² (not log σ²).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LayerGrad {
+    /// ∂L/∂μ, presynaptic-major like the weights.
+    pub mu: Vec<f32>,
+    /// ∂L/∂σ².
+    pub var: Option<Vec<f32>>,
+}
+
+impl LayerGrad {
+    /// Zeroed gradient shaped like `layer`.
+    pub fn zeros_like(layer: &Layer) -> Self {
+        Self {
+            mu: vec![0.0; layer.mu.len()],
+            var: layer.var.as_ref().map(|v| vec![0.0; v.len()]),
+        }
+    }
+
+    fn reshape_zero(&mut self, layer: &Layer) {
+        self.mu.clear();
+        self.mu.resize(layer.mu.len(), 0.0);
+        match &layer.var {
+            Some(v) => {
+                let g = self.var.get_or_insert_with(Vec::new);
+                g.clear();
+                g.resize(v.len(), 0.0);
+            }
+            None => self.var = None,
+        }
+    }
+
+    /// `self += other`, elementwise in index order.
+    pub fn add(&mut self, other: &LayerGrad) {
+        for (a, b) in self.mu.iter_mut().zip(&other.mu) {
+            *a += b;
+        }
+        if let (Some(a), Some(b)) = (&mut self.var, &other.var) {
+            for (x, y) in a.iter_mut().zip(b) {
+                *x += y;
+            }
+        }
+    }
+}
+
+/// Gradient of one sample's loss: trunk layers and the sample's head.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SampleGrad {
+    /// Trunk layers, input first.
+    pub trunk: Vec<LayerGrad>,
+    /// The head the sample went through.
+    pub head: LayerGrad,
+    /// Its index.
+    pub head_idx: usize,
+    /// The sample's cross-entropy.
+    pub loss: f32,
+}
+
+/// Scratch buffers of the backward pass.
+#[derive(Clone, Debug, Default)]
+pub struct Backward {
+    g_out: Vec<f32>,
+    g_in: Vec<f32>,
+    gu: Vec<f32>,
+    gs: Vec<f32>,
+    carry: Vec<f32>,
+}
+
+/// Cross-entropy of `softmax(λ·counts)` against `label`, and ∂loss/∂count.
+pub fn cross_entropy(counts: &[u32], label: usize, lambda: f32) -> (f32, Vec<f32>) {
+    let logits: Vec<f32> = counts.iter().map(|&c| lambda * c as f32).collect();
+    let max = logits.iter().cloned().fold(f32::NEG_INFINITY, f32::max);
+    let exps: Vec<f32> = logits.iter().map(|&z| (z - max).exp()).collect();
+    let sum: f32 = exps.iter().sum();
+    let loss = sum.ln() + max - logits[label];
+    let grad = exps
+        .iter()
+        .enumerate()
+        .map(|(c, &e)| lambda * (e / sum - if c == label { 1.0 } else { 0.0 }))
+        .collect();
+    (loss, grad)
+}
+
+/// Dot product with 8 independent partial sums (vectorisable; fixed order, so deterministic).
+#[inline]
+fn dot(a: &[f32], b: &[f32]) -> f32 {
+    let mut s = [0.0f32; 8];
+    let ca = a.chunks_exact(8);
+    let cb = b.chunks_exact(8);
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for k in 0..8 {
+            s[k] += x[k] * y[k];
+        }
+    }
+    let mut tail = 0.0;
+    for (x, y) in ra.iter().zip(rb) {
+        tail += x * y;
+    }
+    ((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7])) + tail
+}
+
+/// BPTT through one layer given `g_out[t * n_out + i] = ∂L/∂o_i(t)`. Accumulates weight gradients
+/// into `grad`; when `g_in` is given (with the lower layer's tape, to skip inputs whose surrogate is
+/// negligible), writes `∂L/∂o_j(t)` of the layer's inputs.
+#[allow(clippy::too_many_arguments)]
+fn layer_backward(
+    layer: &Layer,
+    tape: &LayerTape,
+    input: &dyn ActiveSource,
+    g_out: &[f32],
+    cfg: &PsnnConfig,
+    grad: &mut LayerGrad,
+    mut g_in: Option<(&mut Vec<f32>, &LayerTape)>,
+    s: &mut Backward,
+) {
+    let n = layer.n_out;
+    let n_in = layer.n_in;
+    let steps = tape.steps;
+    let (tau, v_th, floor) = (cfg.tau, cfg.v_th, cfg.sigma_floor);
+    let flush = cfg.flush_below;
+    let gaussian = layer.var.is_some();
+    s.carry.clear();
+    s.carry.resize(n, 0.0);
+    s.gu.resize(n, 0.0);
+    s.gs.resize(n, 0.0);
+    if let Some((gi, _)) = &mut g_in {
+        gi.clear();
+        gi.resize(steps * n_in, 0.0);
+    }
+    for t in (0..steps).rev() {
+        let base = t * n;
+        let mut any = false;
+        for i in 0..n {
+            let rho = tape.rho[base + i];
+            let sig = tape.sigma[base + i];
+            let d = rho * (1.0 - rho);
+            let go = g_out[base + i];
+            let from_next = if tape.o[base + i] != 0 {
+                0.0
+            } else {
+                tau * s.carry[i]
+            };
+            let mut gu = go * d / sig + from_next;
+            if gu.abs() < flush {
+                gu = 0.0;
+            }
+            let mut gs = 0.0;
+            if gaussian && sig > floor {
+                let gsig = -go * d * (tape.u[base + i] - v_th) / (sig * sig);
+                gs = gsig / (2.0 * sig);
+                if gs.abs() < flush {
+                    gs = 0.0;
+                }
+            }
+            any |= gu != 0.0 || gs != 0.0;
+            s.gu[i] = gu;
+            s.gs[i] = gs;
+            s.carry[i] = gu;
+        }
+        if !any {
+            continue;
+        }
+        for &j in input.active_at(t) {
+            let r = j as usize * n..j as usize * n + n;
+            for (g, &x) in grad.mu[r.clone()].iter_mut().zip(&s.gu) {
+                *g += x;
+            }
+            if let Some(gv) = &mut grad.var {
+                for (g, &x) in gv[r].iter_mut().zip(&s.gs) {
+                    *g += x;
+                }
+            }
+        }
+        if let Some((gi, lower)) = &mut g_in {
+            let row = &mut gi[t * n_in..t * n_in + n_in];
+            for (j, out) in row.iter_mut().enumerate() {
+                let rho = lower.rho[t * n_in + j];
+                if rho * (1.0 - rho) < cfg.skip_below {
+                    continue;
+                }
+                let r = j * n..j * n + n;
+                let mut v = dot(&layer.mu[r.clone()], &s.gu);
+                if let Some(var) = &layer.var {
+                    v += dot(&var[r], &s.gs);
+                }
+                *out = v;
+            }
+        }
+    }
+}
+
+/// Loss and gradient of one sample whose forward pass is in `fwd` (run through head `head`).
+pub fn sample_gradient(
+    net: &Network,
+    head: usize,
+    label: usize,
+    spikes: &SpikeTrain,
+    fwd: &Forward,
+    cfg: &PsnnConfig,
+    out: &mut SampleGrad,
+    s: &mut Backward,
+) -> f32 {
+    let n_trunk = net.trunk.len();
+    out.trunk.resize_with(n_trunk, LayerGrad::default);
+    for (g, l) in out.trunk.iter_mut().zip(&net.trunk) {
+        g.reshape_zero(l);
+    }
+    let head_layer = &net.heads[head];
+    out.head.reshape_zero(head_layer);
+    out.head_idx = head;
+    let tape = &fwd.tapes[n_trunk];
+    let counts: Vec<u32> = (0..tape.n).map(|i| tape.count(i)).collect();
+    let (loss, gc) = cross_entropy(&counts, label, cfg.lambda);
+    out.loss = loss;
+    // Head: ∂L/∂o_c(t) = ∂L/∂count_c at every step.
+    s.g_out.clear();
+    for _ in 0..tape.steps {
+        s.g_out.extend_from_slice(&gc);
+    }
+    let mut g_out = std::mem::take(&mut s.g_out);
+    let mut g_in = std::mem::take(&mut s.g_in);
+    let mut k = n_trunk; // layer index in tapes (head = n_trunk)
+    loop {
+        let layer = if k == n_trunk { head_layer } else { &net.trunk[k] };
+        let grad = if k == n_trunk {
+            &mut out.head
+        } else {
+            &mut out.trunk[k]
+        };
+        let input: &dyn ActiveSource = if k == 0 { spikes } else { &fwd.tapes[k - 1] };
+        let lower = if k == 0 {
+            None
+        } else {
+            Some((&mut g_in, &fwd.tapes[k - 1]))
+        };
+        layer_backward(layer, &fwd.tapes[k], input, &g_out, cfg, grad, lower, s);
+        if k == 0 {
+            break;
+        }
+        std::mem::swap(&mut g_out, &mut g_in);
+        k -= 1;
+    }
+    s.g_out = g_out;
+    s.g_in = g_in;
+    loss
+}

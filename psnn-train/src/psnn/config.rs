@@ -1,0 +1,113 @@
+//! Hyper-parameters of PSNN / PSNN-VCL. The paper fixes the architecture (156→128→128→c), batch 20,
+//! Adam 1e-3 and 50 epochs; everything else is our choice, documented here with the reason.
+
+use crate::optim::AdamConfig;
+
+/// How a trained network is queried at evaluation time.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EvalMode {
+    /// Stochastic spikes (the trained regime); spike counts summed over `n` independent passes
+    /// (MC voting), argmax with ties to the lowest class.
+    Stochastic {
+        /// Number of passes (≥ 1).
+        passes: usize,
+    },
+    /// Deterministic firing `u ≥ V_th` (one pass, draws nothing).
+    Deterministic,
+}
+
+/// Everything a PSNN learner needs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PsnnConfig {
+    /// Hidden layer widths (paper: 128, 128).
+    pub hidden: Vec<usize>,
+    /// Membrane decay τ. 0.5: the reference found 0.5–0.95 trainable and 0.95 broke Slip.
+    pub tau: f32,
+    /// Firing threshold V_th (1.0; 0.5 was clearly worse in the reference).
+    pub v_th: f32,
+    /// Logit scale λ: logits = λ · spike count of the head (0.2: with 150 steps counts reach ~100,
+    /// so λ 0.2 keeps the softmax out of saturation).
+    pub lambda: f32,
+    /// Base escape noise σ₀: the point-estimate PSNN's σ, and the base term of VCL's σ_i(t) (0.25;
+    /// 0.5 was clearly worse; without a base term VCL's σ is set by weight variances alone and the
+    /// reference collapsed).
+    pub base_sigma: f32,
+    /// Lower bound of σ_i(t) (guards a silent-input neuron in a σ₀ = 0 model from dividing by 0).
+    pub sigma_floor: f32,
+    /// Mini-batch size (paper: 20).
+    pub batch_size: usize,
+    /// Epochs per task (paper: 50). Joint training runs this many epochs over the union.
+    pub epochs: usize,
+    /// Adam settings (paper: lr 1e-3).
+    pub adam: AdamConfig,
+    /// Learning-rate multiplier for log-variances (1.0 = same as μ).
+    pub logvar_lr_scale: f32,
+    /// Initial weight std = `init_gain / sqrt(fan_in)` (the reference's N(0, 1/√fan_in)).
+    pub init_gain: f32,
+    /// Initial log σ_w² of VCL posteriors (−11: the reference's working value; −6 forgot as NAIVE).
+    pub init_logvar: f32,
+    /// Variance of the task-1 prior and of every new head's prior (Alg. 1 line 1: N(0, 1)).
+    pub prior_var: f32,
+    /// Multiplier of KL/N_task in the loss (1.0 = Eq. 8 per sample).
+    pub kl_scale: f32,
+    /// Evaluation mode of `predict`.
+    pub eval: EvalMode,
+    /// Gradient magnitudes below this are flushed to zero in BPTT (τ^t decay otherwise produces
+    /// subnormal floats, which made the reference 70× slower).
+    pub flush_below: f32,
+    /// Surrogate derivatives ρ(1−ρ) below this skip the (dense) input-gradient work of a neuron:
+    /// its contribution is below f32 resolution of the gradient anyway.
+    pub skip_below: f32,
+}
+
+impl Default for PsnnConfig {
+    fn default() -> Self {
+        Self {
+            hidden: vec![128, 128],
+            tau: 0.5,
+            v_th: 1.0,
+            lambda: 0.2,
+            base_sigma: 0.25,
+            sigma_floor: 1e-3,
+            batch_size: 20,
+            epochs: 50,
+            adam: AdamConfig::default(),
+            logvar_lr_scale: 1.0,
+            init_gain: 1.0,
+            init_logvar: -11.0,
+            prior_var: 1.0,
+            kl_scale: 1.0,
+            eval: EvalMode::Stochastic { passes: 5 },
+            flush_below: 1e-30,
+            skip_below: 1e-7,
+        }
+    }
+}
+
+impl PsnnConfig {
+    /// The neuron parameters shared with psnn-core.
+    pub fn neuron(&self) -> NeuronParams {
+        NeuronParams {
+            tau: self.tau,
+            v_th: self.v_th,
+            lambda: self.lambda,
+            base_sigma: self.base_sigma,
+            sigma_floor: self.sigma_floor,
+        }
+    }
+}
+
+/// Neuron constants of one network (mirrors `psnn_core::NeuronParams`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NeuronParams {
+    /// Membrane decay τ.
+    pub tau: f32,
+    /// Threshold V_th.
+    pub v_th: f32,
+    /// Logit scale λ.
+    pub lambda: f32,
+    /// Base escape noise σ₀.
+    pub base_sigma: f32,
+    /// σ floor.
+    pub sigma_floor: f32,
+}

@@ -1,0 +1,204 @@
+//! The forward pass of one sample through trunk and one head, recording what BPTT needs.
+//!
+//! Op order and random stream follow the CORE CONTRACT exactly (so the device engine reproduces the
+//! trainer bit for bit): time-major; at each step the layers are visited input first, then the head;
+//! per layer, `I` (and `Σσ²`) are accumulated over the active inputs in ascending order (row-wise,
+//! which is the same sequence of additions per neuron), then per neuron in index order
+//! `escape_sigma → membrane → firing_probability → bernoulli_spike(next_u32)`.
+
+use psnn_core::lif;
+
+use super::config::NeuronParams;
+use super::network::{Layer, Network};
+use crate::data::SpikeTrain;
+
+/// Anything that lists the active inputs of a layer per timestep.
+pub trait ActiveSource {
+    /// Active channels at step `t`, ascending.
+    fn active_at(&self, t: usize) -> &[u16];
+}
+
+impl ActiveSource for SpikeTrain {
+    fn active_at(&self, t: usize) -> &[u16] {
+        self.active(t)
+    }
+}
+
+/// Per-timestep record of one layer: membrane, firing probability, escape noise, spikes.
+#[derive(Clone, Debug, Default)]
+pub struct LayerTape {
+    /// Neurons.
+    pub n: usize,
+    /// Timesteps recorded.
+    pub steps: usize,
+    /// `u[t * n + i]`.
+    pub u: Vec<f32>,
+    /// `ρ[t * n + i]`.
+    pub rho: Vec<f32>,
+    /// `σ[t * n + i]`.
+    pub sigma: Vec<f32>,
+    /// Spikes `o[t * n + i]` ∈ {0, 1}.
+    pub o: Vec<u8>,
+    offsets: Vec<u32>,
+    idx: Vec<u16>,
+}
+
+impl LayerTape {
+    fn reset(&mut self, n: usize, steps: usize) {
+        self.n = n;
+        self.steps = 0;
+        for v in [&mut self.u, &mut self.rho, &mut self.sigma] {
+            v.clear();
+            v.reserve(n * steps);
+        }
+        self.o.clear();
+        self.o.reserve(n * steps);
+        self.offsets.clear();
+        self.offsets.push(0);
+        self.idx.clear();
+    }
+
+    /// Spike count of neuron `i` over the recorded window.
+    pub fn count(&self, i: usize) -> u32 {
+        (0..self.steps).map(|t| self.o[t * self.n + i] as u32).sum()
+    }
+}
+
+impl ActiveSource for LayerTape {
+    fn active_at(&self, t: usize) -> &[u16] {
+        &self.idx[self.offsets[t] as usize..self.offsets[t + 1] as usize]
+    }
+}
+
+/// Reusable buffers of a forward pass (one per worker thread).
+#[derive(Clone, Debug, Default)]
+pub struct Forward {
+    /// Tapes of the trunk layers then the head.
+    pub tapes: Vec<LayerTape>,
+    acc: Vec<f32>,
+    vacc: Vec<f32>,
+}
+
+impl Forward {
+    /// Spike counts of the head after [`run`].
+    pub fn head_counts(&self) -> Vec<u32> {
+        let h = self.tapes.last().expect("run first");
+        (0..h.n).map(|i| h.count(i)).collect()
+    }
+}
+
+/// Accumulate `rows[j]` for the active `j` into `acc` (length `n`), ascending `j`.
+#[inline]
+fn accumulate(acc: &mut [f32], rows: &[f32], active: &[u16]) {
+    let n = acc.len();
+    acc.fill(0.0);
+    for &j in active {
+        let row = &rows[j as usize * n..j as usize * n + n];
+        for (a, &w) in acc.iter_mut().zip(row) {
+            *a += w;
+        }
+    }
+}
+
+/// One timestep of one layer. `rng = None` is the deterministic rule `u ≥ V_th` (draws nothing).
+fn step<R: rand::Rng + ?Sized>(
+    layer: &Layer,
+    p: &NeuronParams,
+    input: &[u16],
+    tape: &mut LayerTape,
+    acc: &mut Vec<f32>,
+    vacc: &mut Vec<f32>,
+    rng: &mut Option<&mut R>,
+) {
+    let n = layer.n_out;
+    acc.resize(n, 0.0);
+    accumulate(acc, &layer.mu, input);
+    let has_var = if let Some(var) = &layer.var {
+        vacc.resize(n, 0.0);
+        accumulate(vacc, var, input);
+        true
+    } else {
+        false
+    };
+    let t = tape.steps;
+    for i in 0..n {
+        let (u_prev, o_prev) = if t == 0 {
+            (0.0, false)
+        } else {
+            (tape.u[(t - 1) * n + i], tape.o[(t - 1) * n + i] != 0)
+        };
+        let vs = if has_var { vacc[i] } else { 0.0 };
+        let sigma = lif::escape_sigma(p.base_sigma, vs, p.sigma_floor);
+        let u = lif::membrane(u_prev, o_prev, p.tau, acc[i]);
+        let rho = lif::firing_probability(u, p.v_th, sigma);
+        let o = match rng {
+            Some(r) => lif::bernoulli_spike(rho, r.next_u32()),
+            None => lif::deterministic_spike(u, p.v_th),
+        };
+        tape.u.push(u);
+        tape.rho.push(rho);
+        tape.sigma.push(sigma);
+        tape.o.push(o as u8);
+        if o {
+            tape.idx.push(i as u16);
+        }
+    }
+    tape.offsets.push(tape.idx.len() as u32);
+    tape.steps += 1;
+}
+
+/// Run `spikes` through the trunk and head `head`; tapes land in `fwd.tapes` (trunk layers, then the
+/// head). `rng = None` runs the deterministic rule.
+pub fn run<R: rand::Rng + ?Sized>(
+    net: &Network,
+    head: usize,
+    spikes: &SpikeTrain,
+    mut rng: Option<&mut R>,
+    fwd: &mut Forward,
+) {
+    let steps = spikes.n_steps();
+    let n_layers = net.trunk.len() + 1;
+    fwd.tapes.resize_with(n_layers, LayerTape::default);
+    let layer = |k: usize| -> &Layer {
+        if k < net.trunk.len() {
+            &net.trunk[k]
+        } else {
+            &net.heads[head]
+        }
+    };
+    for k in 0..n_layers {
+        fwd.tapes[k].reset(layer(k).n_out, steps);
+    }
+    let Forward { tapes, acc, vacc } = fwd;
+    for t in 0..steps {
+        step(layer(0), &net.neuron, spikes.active(t), &mut tapes[0], acc, vacc, &mut rng);
+        for k in 1..n_layers {
+            let (lower, upper) = tapes.split_at_mut(k);
+            let input = lower[k - 1].active_at(t);
+            step(layer(k), &net.neuron, input, &mut upper[0], acc, vacc, &mut rng);
+        }
+    }
+}
+
+/// Head spike counts of one sample (no tape kept beyond `fwd`).
+pub fn counts<R: rand::Rng + ?Sized>(
+    net: &Network,
+    head: usize,
+    spikes: &SpikeTrain,
+    rng: Option<&mut R>,
+    fwd: &mut Forward,
+) -> Vec<u32> {
+    run(net, head, spikes, rng, fwd);
+    fwd.head_counts()
+}
+
+/// Argmax with ties to the lowest index.
+pub fn argmax(counts: &[u32]) -> u16 {
+    let mut best = 0;
+    for (c, &v) in counts.iter().enumerate() {
+        if v > counts[best] {
+            best = c;
+        }
+    }
+    best as u16
+}

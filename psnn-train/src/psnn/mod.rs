@@ -1,0 +1,48 @@
+//! The probabilistic spiking network (PSNN) and its variational continual-learning form (PSNN-VCL).
+//!
+//! Top-down: [`config`] holds every hyper-parameter the paper leaves open (with the reason for each
+//! default), [`network`] the layers (μ and, for VCL, log σ²), [`forward`] the stochastic forward pass that
+//! records what BPTT needs, [`backward`] the straight-through BPTT, [`posterior`] the Gaussian KL of
+//! Eq. 8, [`trainer`] the data-parallel mini-batch loop, and [`learners`] the three methods
+//! PSNN-NAIVE, PSNN-JT and PSNN-VCL behind [`crate::learner::ContinualLearner`].
+//!
+//! The neuron itself is not defined here: every step calls `psnn_core::lif`.
+
+pub mod backward;
+pub mod config;
+pub mod forward;
+#[cfg(test)]
+mod gradcheck;
+pub mod learners;
+pub mod network;
+pub mod posterior;
+pub mod trainer;
+
+pub use config::{EvalMode, PsnnConfig};
+pub use learners::{PsnnJoint, PsnnNaive, PsnnVcl};
+pub use network::{Layer, Network};
+
+/// The per-sample random stream of the forward pass (the one psnn-core's engine uses, so a trainer
+/// forward and a device forward with the same seed draw the same spikes).
+pub type SampleRng = rand::rngs::SmallRng;
+
+/// A fresh per-sample stream from a 64-bit seed.
+pub fn sample_rng(seed: u64) -> SampleRng {
+    use rand::SeedableRng;
+    SampleRng::seed_from_u64(seed)
+}
+
+/// Mix several words into one seed (SplitMix64 finaliser), so that per-sample streams derived from
+/// (run seed, task, epoch, position) are independent of thread scheduling.
+pub fn mix_seed(words: &[u64]) -> u64 {
+    let mut h: u64 = 0x9E37_79B9_7F4A_7C15;
+    for &w in words {
+        h ^= w.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        h = h.wrapping_add(h << 6).wrapping_add(h >> 2);
+        let mut z = h;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        h = z ^ (z >> 31);
+    }
+    h
+}

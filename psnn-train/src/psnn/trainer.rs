@@ -1,0 +1,253 @@
+//! The data-parallel mini-batch loop shared by all PSNN learners.
+//!
+//! Each sample of a batch is forwarded and back-propagated on its own worker buffers (rayon), with a
+//! random stream derived from (seed, task, epoch, position) only; per-sample gradients are then summed
+//! in batch order. The result is therefore identical for any number of threads.
+
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use rayon::prelude::*;
+
+use super::backward::{sample_gradient, Backward, LayerGrad, SampleGrad};
+use super::config::PsnnConfig;
+use super::forward::{self, Forward};
+use super::network::Network;
+use super::posterior::{self, Gaussian};
+use crate::data::Sample;
+use crate::learner::Progress;
+use crate::optim::{Adam, AdamConfig};
+
+/// One training example routed through a head.
+#[derive(Clone, Copy, Debug)]
+pub struct Item<'a> {
+    /// The recording.
+    pub sample: &'a Sample,
+    /// The head (task) it belongs to.
+    pub head: usize,
+}
+
+/// The KL regulariser of Eq. 8: priors of the trunk layers and of the trained heads, divided by the
+/// size of the current task's training set.
+#[derive(Clone, Debug)]
+pub struct KlTerm {
+    /// One prior per trunk layer.
+    pub trunk: Vec<Gaussian>,
+    /// `(head index, prior)` for every head being trained.
+    pub heads: Vec<(usize, Gaussian)>,
+    /// N_task.
+    pub n_data: usize,
+}
+
+impl KlTerm {
+    /// Total KL of the network against these priors.
+    pub fn value(&self, net: &Network) -> f64 {
+        let t: f64 = net
+            .trunk
+            .iter()
+            .zip(&self.trunk)
+            .map(|(l, p)| posterior::kl(l, p))
+            .sum();
+        t + self
+            .heads
+            .iter()
+            .map(|(h, p)| posterior::kl(&net.heads[*h], p))
+            .sum::<f64>()
+    }
+}
+
+#[derive(Clone, Debug, Default)]
+struct Worker {
+    fwd: Forward,
+    bwd: Backward,
+    grad: SampleGrad,
+}
+
+/// Adam state of the trained buffers (μ and log σ² of every trunk layer and trained head).
+struct Optimiser {
+    trunk: Vec<(Adam, Option<Adam>)>,
+    heads: Vec<(usize, Adam, Option<Adam>)>,
+}
+
+impl Optimiser {
+    fn new(net: &Network, heads: &[usize], cfg: &PsnnConfig) -> Self {
+        let lv_cfg = AdamConfig {
+            lr: cfg.adam.lr * cfg.logvar_lr_scale,
+            ..cfg.adam
+        };
+        let pair = |l: &super::network::Layer| {
+            (
+                Adam::new(l.mu.len(), cfg.adam),
+                l.logvar.as_ref().map(|v| Adam::new(v.len(), lv_cfg)),
+            )
+        };
+        Self {
+            trunk: net.trunk.iter().map(pair).collect(),
+            heads: heads
+                .iter()
+                .map(|&h| {
+                    let (a, b) = pair(&net.heads[h]);
+                    (h, a, b)
+                })
+                .collect(),
+        }
+    }
+}
+
+/// Mean cross-entropy over `items` (no gradient), with fresh stochastic passes seeded by `seed`.
+pub fn mean_loss(net: &Network, items: &[Item], cfg: &PsnnConfig, seed: u64) -> f32 {
+    let total: f64 = items
+        .par_iter()
+        .enumerate()
+        .map_init(Forward::default, |fwd, (k, it)| {
+            let mut rng = super::sample_rng(super::mix_seed(&[seed, k as u64]));
+            let c = forward::counts(net, it.head, &it.sample.spikes, Some(&mut rng), fwd);
+            super::backward::cross_entropy(&c, it.sample.label as usize, cfg.lambda).0 as f64
+        })
+        .collect::<Vec<_>>()
+        .iter()
+        .sum();
+    (total / items.len().max(1) as f64) as f32
+}
+
+/// Apply one update from the summed per-sample gradients (`batch` samples).
+fn apply(
+    net: &mut Network,
+    opt: &mut Optimiser,
+    trunk_g: &[LayerGrad],
+    head_g: &[(usize, LayerGrad)],
+    batch: usize,
+    kl: Option<&KlTerm>,
+    cfg: &PsnnConfig,
+) {
+    let inv_b = 1.0 / batch as f32;
+    let kl_scale = kl.map_or(0.0, |k| cfg.kl_scale / k.n_data as f32);
+    let update = |layer: &mut super::network::Layer,
+                      g: &LayerGrad,
+                      prior: Option<&Gaussian>,
+                      adam_mu: &mut Adam,
+                      adam_lv: &mut Option<Adam>| {
+        let mut g_mu: Vec<f32> = g.mu.iter().map(|x| x * inv_b).collect();
+        if let (Some(gv), Some(var), Some(a_lv)) = (&g.var, &layer.var, adam_lv) {
+            let mut g_lv: Vec<f32> = gv.iter().zip(var).map(|(x, v)| x * inv_b * v).collect();
+            if let Some(p) = prior {
+                posterior::add_kl_grad(layer, p, kl_scale, &mut g_mu, &mut g_lv);
+            }
+            a_lv.step(layer.logvar.as_mut().expect("gaussian"), &g_lv);
+        }
+        adam_mu.step(&mut layer.mu, &g_mu);
+        layer.sync_var();
+    };
+    for (k, layer) in net.trunk.iter_mut().enumerate() {
+        let (a, b) = &mut opt.trunk[k];
+        update(layer, &trunk_g[k], kl.map(|t| &t.trunk[k]), a, b);
+    }
+    for (h, a, b) in opt.heads.iter_mut() {
+        let Some((_, g)) = head_g.iter().find(|(i, _)| i == h) else {
+            continue;
+        };
+        let prior = kl.and_then(|t| t.heads.iter().find(|(i, _)| i == h).map(|(_, p)| p));
+        update(&mut net.heads[*h], g, prior, a, b);
+    }
+}
+
+/// Train `net` on `items` for `cfg.epochs` epochs (fresh Adam state), updating the trunk and the heads
+/// in `heads`. `kl` adds the VCL regulariser. `task` tags the random streams and the progress reports.
+pub fn fit(
+    net: &mut Network,
+    items: &[Item],
+    heads: &[usize],
+    cfg: &PsnnConfig,
+    kl: Option<&KlTerm>,
+    seed: u64,
+    task: usize,
+    progress: &mut dyn FnMut(&Progress),
+) {
+    let mut opt = Optimiser::new(net, heads, cfg);
+    let b = cfg.batch_size.max(1);
+    let mut workers: Vec<Worker> = vec![Worker::default(); b];
+    let mut order: Vec<usize> = (0..items.len()).collect();
+    for epoch in 0..cfg.epochs {
+        let mut shuffle_rng =
+            rand::rngs::StdRng::seed_from_u64(super::mix_seed(&[seed, task as u64, epoch as u64, 0x5EED]));
+        order.shuffle(&mut shuffle_rng);
+        let mut loss_sum = 0.0f64;
+        for (bi, chunk) in order.chunks(b).enumerate() {
+            let net_ref = &*net;
+            workers[..chunk.len()]
+                .par_iter_mut()
+                .zip(chunk.par_iter().enumerate())
+                .for_each(|(w, (k, &idx))| {
+                    let it = items[idx];
+                    let pos = (bi * b + k) as u64;
+                    let mut rng =
+                        super::sample_rng(super::mix_seed(&[seed, task as u64, epoch as u64, pos]));
+                    forward::run(net_ref, it.head, &it.sample.spikes, Some(&mut rng), &mut w.fwd);
+                    sample_gradient(
+                        net_ref,
+                        it.head,
+                        it.sample.label as usize,
+                        &it.sample.spikes,
+                        &w.fwd,
+                        cfg,
+                        &mut w.grad,
+                        &mut w.bwd,
+                    );
+                });
+            // Fixed-order reduction.
+            let mut trunk_g: Vec<LayerGrad> = net.trunk.iter().map(LayerGrad::zeros_like).collect();
+            let mut head_g: Vec<(usize, LayerGrad)> = Vec::new();
+            for w in &workers[..chunk.len()] {
+                loss_sum += w.grad.loss as f64;
+                for (t, g) in trunk_g.iter_mut().zip(&w.grad.trunk) {
+                    t.add(g);
+                }
+                let h = w.grad.head_idx;
+                match head_g.iter_mut().find(|(i, _)| *i == h) {
+                    Some((_, g)) => g.add(&w.grad.head),
+                    None => head_g.push((h, w.grad.head.clone())),
+                }
+            }
+            apply(net, &mut opt, &trunk_g, &head_g, chunk.len(), kl, cfg);
+        }
+        let mut loss = (loss_sum / items.len().max(1) as f64) as f32;
+        if let Some(k) = kl {
+            loss += (cfg.kl_scale as f64 * k.value(net) / k.n_data as f64) as f32;
+        }
+        progress(&Progress {
+            task,
+            epoch: epoch + 1,
+            epochs: cfg.epochs,
+            loss,
+        });
+    }
+}
+
+/// Predicted labels through head `head` under `mode`; sample `k` uses streams seeded by `(seed, k, pass)`.
+pub fn predict(
+    net: &Network,
+    head: usize,
+    samples: &[Sample],
+    mode: super::EvalMode,
+    seed: u64,
+) -> Vec<u16> {
+    samples
+        .par_iter()
+        .enumerate()
+        .map_init(Forward::default, |fwd, (k, s)| match mode {
+            super::EvalMode::Deterministic => {
+                forward::argmax(&forward::counts::<super::SampleRng>(net, head, &s.spikes, None, fwd))
+            }
+            super::EvalMode::Stochastic { passes } => {
+                let mut total = vec![0u32; net.heads[head].n_out];
+                for p in 0..passes.max(1) {
+                    let mut rng = super::sample_rng(super::mix_seed(&[seed, k as u64, p as u64]));
+                    let c = forward::counts(net, head, &s.spikes, Some(&mut rng), fwd);
+                    for (a, b) in total.iter_mut().zip(c) {
+                        *a += b;
+                    }
+                }
+                forward::argmax(&total)
+            }
+        })
+        .collect()
+}
