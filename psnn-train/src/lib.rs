@@ -5,4 +5,5 @@
 pub mod data;
 pub mod learner;
 pub mod optim;
+pub mod probe;
 pub mod psnn;
