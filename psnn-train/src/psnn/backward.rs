@@ -79,6 +79,7 @@ pub struct Backward {
     gu: Vec<f32>,
     gs: Vec<f32>,
     carry: Vec<f32>,
+    live: Vec<usize>,
 }
 
 /// Cross-entropy of `softmax(λ·counts)` against `label`, and ∂loss/∂count.
@@ -96,28 +97,48 @@ pub fn cross_entropy(counts: &[u32], label: usize, lambda: f32) -> (f32, Vec<f32
     (loss, grad)
 }
 
-/// Dot product with 8 independent partial sums (vectorisable; fixed order, so deterministic).
-#[inline]
-fn dot(a: &[f32], b: &[f32]) -> f32 {
-    let mut s = [0.0f32; 8];
-    let ca = a.chunks_exact(8);
-    let cb = b.chunks_exact(8);
-    let (ra, rb) = (ca.remainder(), cb.remainder());
-    for (x, y) in ca.zip(cb) {
-        for k in 0..8 {
-            s[k] += x[k] * y[k];
+/// `out[t·n_in + j] += Σ_i rows[j·n + i] · g[t·n + i]` for the listed timesteps: the input gradient
+/// `G·Wᵀ`, tiled over 4 timesteps × 8 lanes so each weight row is loaded once per 4 steps (fixed
+/// summation order, so deterministic).
+fn add_input_grad(g: &[f32], rows: &[f32], n: usize, n_in: usize, steps: &[usize], out: &mut [f32]) {
+    const L: usize = 8;
+    let body = n - n % L;
+    for block in steps.chunks(4) {
+        let mut ts = [block[0]; 4];
+        ts[..block.len()].copy_from_slice(block);
+        let gs: [&[f32]; 4] = ts.map(|t| &g[t * n..t * n + n]);
+        for j in 0..n_in {
+            let r = &rows[j * n..j * n + n];
+            let mut acc = [[0.0f32; L]; 4];
+            let mut c = 0;
+            while c < body {
+                let w = &r[c..c + L];
+                for (a, gt) in acc.iter_mut().zip(&gs) {
+                    let gg = &gt[c..c + L];
+                    for l in 0..L {
+                        a[l] += w[l] * gg[l];
+                    }
+                }
+                c += L;
+            }
+            for (k, &t) in block.iter().enumerate() {
+                let a = &acc[k];
+                let mut v = ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]));
+                for i in body..n {
+                    v += r[i] * gs[k][i];
+                }
+                out[t * n_in + j] += v;
+            }
         }
     }
-    let mut tail = 0.0;
-    for (x, y) in ra.iter().zip(rb) {
-        tail += x * y;
-    }
-    ((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7])) + tail
 }
 
 /// BPTT through one layer given `g_out[t * n_out + i] = ∂L/∂o_i(t)`. Accumulates weight gradients
-/// into `grad`; when `g_in` is given (with the lower layer's tape, to skip inputs whose surrogate is
-/// negligible), writes `∂L/∂o_j(t)` of the layer's inputs.
+/// into `grad`; when `g_in` is given, writes `∂L/∂o_j(t)` of the layer's inputs.
+///
+/// Three phases: (1) the membrane recurrence backwards in time gives `∂L/∂I(t)` and `∂L/∂S(t)`
+/// (it does not depend on the inputs' gradients); (2) weight gradients, event-driven over the active
+/// inputs only; (3) input gradients as one tiled matrix product.
 #[allow(clippy::too_many_arguments)]
 fn layer_backward(
     layer: &Layer,
@@ -126,7 +147,7 @@ fn layer_backward(
     g_out: &[f32],
     cfg: &PsnnConfig,
     grad: &mut LayerGrad,
-    mut g_in: Option<(&mut Vec<f32>, &LayerTape)>,
+    g_in: Option<&mut Vec<f32>>,
     s: &mut Backward,
 ) {
     let n = layer.n_out;
@@ -137,12 +158,13 @@ fn layer_backward(
     let gaussian = layer.var.is_some();
     s.carry.clear();
     s.carry.resize(n, 0.0);
-    s.gu.resize(n, 0.0);
-    s.gs.resize(n, 0.0);
-    if let Some((gi, _)) = &mut g_in {
-        gi.clear();
-        gi.resize(steps * n_in, 0.0);
+    s.gu.clear();
+    s.gu.resize(steps * n, 0.0);
+    s.gs.clear();
+    if gaussian {
+        s.gs.resize(steps * n, 0.0);
     }
+    s.live.clear();
     for t in (0..steps).rev() {
         let base = t * n;
         let mut any = false;
@@ -160,51 +182,49 @@ fn layer_backward(
             if gu.abs() < flush {
                 gu = 0.0;
             }
-            let mut gs = 0.0;
+            any |= gu != 0.0;
+            s.gu[base + i] = gu;
+            s.carry[i] = gu;
             if gaussian && sig > floor {
                 let gsig = -go * d * (tape.u[base + i] - v_th) / (sig * sig);
-                gs = gsig / (2.0 * sig);
+                let mut gs = gsig / (2.0 * sig);
                 if gs.abs() < flush {
                     gs = 0.0;
                 }
+                any |= gs != 0.0;
+                s.gs[base + i] = gs;
             }
-            any |= gu != 0.0 || gs != 0.0;
-            s.gu[i] = gu;
-            s.gs[i] = gs;
-            s.carry[i] = gu;
         }
-        if !any {
-            continue;
+        if any {
+            s.live.push(t);
         }
+    }
+    s.live.reverse();
+    for &t in &s.live {
+        let gu = &s.gu[t * n..t * n + n];
         for &j in input.active_at(t) {
             let r = j as usize * n..j as usize * n + n;
-            for (g, &x) in grad.mu[r.clone()].iter_mut().zip(&s.gu) {
+            for (g, &x) in grad.mu[r.clone()].iter_mut().zip(gu) {
                 *g += x;
             }
             if let Some(gv) = &mut grad.var {
-                for (g, &x) in gv[r].iter_mut().zip(&s.gs) {
+                for (g, &x) in gv[r].iter_mut().zip(&s.gs[t * n..t * n + n]) {
                     *g += x;
                 }
             }
         }
-        if let Some((gi, lower)) = &mut g_in {
-            let row = &mut gi[t * n_in..t * n_in + n_in];
-            for (j, out) in row.iter_mut().enumerate() {
-                let rho = lower.rho[t * n_in + j];
-                if rho * (1.0 - rho) < cfg.skip_below {
-                    continue;
-                }
-                let r = j * n..j * n + n;
-                let mut v = dot(&layer.mu[r.clone()], &s.gu);
-                if let Some(var) = &layer.var {
-                    v += dot(&var[r], &s.gs);
-                }
-                *out = v;
-            }
+    }
+    if let Some(gi) = g_in {
+        gi.clear();
+        gi.resize(steps * n_in, 0.0);
+        add_input_grad(&s.gu, &layer.mu, n, n_in, &s.live, gi);
+        if let Some(var) = &layer.var {
+            add_input_grad(&s.gs, var, n, n_in, &s.live, gi);
         }
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 /// Loss and gradient of one sample whose forward pass is in `fwd` (run through head `head`).
 pub fn sample_gradient(
     net: &Network,
@@ -244,11 +264,7 @@ pub fn sample_gradient(
             &mut out.trunk[k]
         };
         let input: &dyn ActiveSource = if k == 0 { spikes } else { &fwd.tapes[k - 1] };
-        let lower = if k == 0 {
-            None
-        } else {
-            Some((&mut g_in, &fwd.tapes[k - 1]))
-        };
+        let lower = if k == 0 { None } else { Some(&mut g_in) };
         layer_backward(layer, &fwd.tapes[k], input, &g_out, cfg, grad, lower, s);
         if k == 0 {
             break;

@@ -55,9 +55,6 @@ pub struct PsnnConfig {
     /// Gradient magnitudes below this are flushed to zero in BPTT (τ^t decay otherwise produces
     /// subnormal floats, which made the reference 70× slower).
     pub flush_below: f32,
-    /// Surrogate derivatives ρ(1−ρ) below this skip the (dense) input-gradient work of a neuron:
-    /// its contribution is below f32 resolution of the gradient anyway.
-    pub skip_below: f32,
 }
 
 impl Default for PsnnConfig {
@@ -79,7 +76,6 @@ impl Default for PsnnConfig {
             kl_scale: 1.0,
             eval: EvalMode::Stochastic { passes: 5 },
             flush_below: 1e-30,
-            skip_below: 1e-7,
         }
     }
 }

@@ -120,6 +120,8 @@ fn step<R: rand::Rng + ?Sized>(
     } else {
         false
     };
+    // Without weight variances σ is the same for every neuron: the same call, hoisted.
+    let const_sigma = lif::escape_sigma(p.base_sigma, 0.0, p.sigma_floor);
     let t = tape.steps;
     for i in 0..n {
         let (u_prev, o_prev) = if t == 0 {
@@ -127,8 +129,11 @@ fn step<R: rand::Rng + ?Sized>(
         } else {
             (tape.u[(t - 1) * n + i], tape.o[(t - 1) * n + i] != 0)
         };
-        let vs = if has_var { vacc[i] } else { 0.0 };
-        let sigma = lif::escape_sigma(p.base_sigma, vs, p.sigma_floor);
+        let sigma = if has_var {
+            lif::escape_sigma(p.base_sigma, vacc[i], p.sigma_floor)
+        } else {
+            const_sigma
+        };
         let u = lif::membrane(u_prev, o_prev, p.tau, acc[i]);
         let rho = lif::firing_probability(u, p.v_th, sigma);
         let o = match rng {

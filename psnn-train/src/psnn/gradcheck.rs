@@ -98,7 +98,6 @@ fn check(gaussian: bool) {
         hidden: vec![5, 4],
         base_sigma: 0.6,
         lambda: 0.5,
-        skip_below: 0.0,
         flush_below: 0.0,
         ..PsnnConfig::default()
     };
