@@ -9,7 +9,10 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let method = args.get(1).map(String::as_str).unwrap_or("psnn-naive");
     let epochs: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(5);
-    let mut cfg = PsnnConfig { epochs, ..PsnnConfig::default() };
+    let mut cfg = PsnnConfig {
+        epochs,
+        ..PsnnConfig::default()
+    };
     let mut data_seed = 0u64;
     let mut difficulty = 1.0f32;
     let mut tasks_n = 3usize;
@@ -34,7 +37,11 @@ fn main() {
         }
     }
     let t0 = Instant::now();
-    let bench = generate(&SyntheticConfig { seed: data_seed, difficulty, ..Default::default() });
+    let bench = generate(&SyntheticConfig {
+        seed: data_seed,
+        difficulty,
+        ..Default::default()
+    });
     let val = bench.split_validation(0.2, 1);
     let tasks = &val.tasks[..tasks_n];
     eprintln!("data {:.1}s", t0.elapsed().as_secs_f32());
@@ -45,11 +52,18 @@ fn main() {
     };
     let acc = |l: &dyn ContinualLearner, k: usize| {
         let p = l.predict(k, &tasks[k].test);
-        p.iter().zip(&tasks[k].test).filter(|(a, s)| **a == s.label).count() as f32 / p.len() as f32
+        p.iter()
+            .zip(&tasks[k].test)
+            .filter(|(a, s)| **a == s.label)
+            .count() as f32
+            / p.len() as f32
     };
     let mut pr = |p: &psnn_train::learner::Progress| {
         if p.epoch % 5 == 0 || p.epoch == p.epochs {
-            eprintln!("  task {} epoch {}/{} loss {:.4}", p.task, p.epoch, p.epochs, p.loss)
+            eprintln!(
+                "  task {} epoch {}/{} loss {:.4}",
+                p.task, p.epoch, p.epochs, p.loss
+            )
         }
     };
     if l.is_joint() {
@@ -57,7 +71,11 @@ fn main() {
         l.learn_joint(tasks, &mut pr);
         eprintln!("joint {:.2}s", t.elapsed().as_secs_f32());
         let r: Vec<f32> = (0..tasks.len()).map(|k| acc(&*l, k)).collect();
-        println!("JT accs {:?} mean {:.3}", r, r.iter().sum::<f32>() / r.len() as f32);
+        println!(
+            "JT accs {:?} mean {:.3}",
+            r,
+            r.iter().sum::<f32>() / r.len() as f32
+        );
         return;
     }
     let mut rows = Vec::new();
@@ -66,7 +84,12 @@ fn main() {
         l.learn_task(k, t, &mut pr);
         let dt = s.elapsed().as_secs_f32();
         let row: Vec<f32> = (0..=k).map(|j| acc(&*l, j)).collect();
-        eprintln!("task {k} {:.2}s ({:.3} s/epoch) R row {:?}", dt, dt / epochs as f32, row);
+        eprintln!(
+            "task {k} {:.2}s ({:.3} s/epoch) R row {:?}",
+            dt,
+            dt / epochs as f32,
+            row
+        );
         rows.push(row);
     }
     if let Some(net) = l.psnn_network() {
@@ -87,5 +110,8 @@ fn main() {
     let n = tasks.len();
     let accm = rows[n - 1].iter().sum::<f32>() / n as f32;
     let bwt = (0..n).map(|j| rows[n - 1][j] - rows[j][j]).sum::<f32>() / n as f32;
-    println!("{method} ACC {accm:.3} BWT {bwt:.3} total {:.1}s rows {rows:?}", t0.elapsed().as_secs_f32());
+    println!(
+        "{method} ACC {accm:.3} BWT {bwt:.3} total {:.1}s rows {rows:?}",
+        t0.elapsed().as_secs_f32()
+    );
 }

@@ -3,6 +3,8 @@
 #![forbid(unsafe_code)]
 
 pub mod data;
+pub mod device;
+pub mod export;
 pub mod learner;
 pub mod optim;
 pub mod probe;

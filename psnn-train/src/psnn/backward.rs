@@ -100,7 +100,14 @@ pub fn cross_entropy(counts: &[u32], label: usize, lambda: f32) -> (f32, Vec<f32
 /// `out[t·n_in + j] += Σ_i rows[j·n + i] · g[t·n + i]` for the listed timesteps: the input gradient
 /// `G·Wᵀ`, tiled over 4 timesteps × 8 lanes so each weight row is loaded once per 4 steps (fixed
 /// summation order, so deterministic).
-fn add_input_grad(g: &[f32], rows: &[f32], n: usize, n_in: usize, steps: &[usize], out: &mut [f32]) {
+fn add_input_grad(
+    g: &[f32],
+    rows: &[f32],
+    n: usize,
+    n_in: usize,
+    steps: &[usize],
+    out: &mut [f32],
+) {
     const L: usize = 8;
     let body = n - n % L;
     for block in steps.chunks(4) {
@@ -257,7 +264,11 @@ pub fn sample_gradient(
     let mut g_in = std::mem::take(&mut s.g_in);
     let mut k = n_trunk; // layer index in tapes (head = n_trunk)
     loop {
-        let layer = if k == n_trunk { head_layer } else { &net.trunk[k] };
+        let layer = if k == n_trunk {
+            head_layer
+        } else {
+            &net.trunk[k]
+        };
         let grad = if k == n_trunk {
             &mut out.head
         } else {

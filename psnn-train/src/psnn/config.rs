@@ -2,12 +2,14 @@
 //! Adam 1e-3 and 50 epochs; everything else is our choice, documented here with the reason.
 
 use crate::optim::AdamConfig;
+pub use psnn_core::NeuronParams;
 
 /// How a trained network is queried at evaluation time.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum EvalMode {
-    /// Stochastic spikes (the trained regime); spike counts summed over `n` independent passes
-    /// (MC voting), argmax with ties to the lowest class.
+    /// Stochastic spikes (the trained regime); `passes` independent passes, each predicting the argmax
+    /// of its spike counts, majority vote (ties to the lowest class) — psnn-core's `mc_vote`, pass `p`
+    /// seeded with `seed + p`.
     Stochastic {
         /// Number of passes (≥ 1).
         passes: usize,
@@ -91,19 +93,4 @@ impl PsnnConfig {
             sigma_floor: self.sigma_floor,
         }
     }
-}
-
-/// Neuron constants of one network (mirrors `psnn_core::NeuronParams`).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct NeuronParams {
-    /// Membrane decay τ.
-    pub tau: f32,
-    /// Threshold V_th.
-    pub v_th: f32,
-    /// Logit scale λ.
-    pub lambda: f32,
-    /// Base escape noise σ₀.
-    pub base_sigma: f32,
-    /// σ floor.
-    pub sigma_floor: f32,
 }

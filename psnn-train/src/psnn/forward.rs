@@ -176,11 +176,27 @@ pub fn run<R: rand::Rng + ?Sized>(
     }
     let Forward { tapes, acc, vacc } = fwd;
     for t in 0..steps {
-        step(layer(0), &net.neuron, spikes.active(t), &mut tapes[0], acc, vacc, &mut rng);
+        step(
+            layer(0),
+            &net.neuron,
+            spikes.active(t),
+            &mut tapes[0],
+            acc,
+            vacc,
+            &mut rng,
+        );
         for k in 1..n_layers {
             let (lower, upper) = tapes.split_at_mut(k);
             let input = lower[k - 1].active_at(t);
-            step(layer(k), &net.neuron, input, &mut upper[0], acc, vacc, &mut rng);
+            step(
+                layer(k),
+                &net.neuron,
+                input,
+                &mut upper[0],
+                acc,
+                vacc,
+                &mut rng,
+            );
         }
     }
 }

@@ -20,12 +20,23 @@ struct Params {
 }
 
 fn params_of(net: &Network, head: usize) -> Params {
-    let layers: Vec<_> = net.trunk.iter().chain(std::iter::once(&net.heads[head])).collect();
+    let layers: Vec<_> = net
+        .trunk
+        .iter()
+        .chain(std::iter::once(&net.heads[head]))
+        .collect();
     Params {
-        mu: layers.iter().map(|l| l.mu.iter().map(|&x| x as f64).collect()).collect(),
+        mu: layers
+            .iter()
+            .map(|l| l.mu.iter().map(|&x| x as f64).collect())
+            .collect(),
         var: layers
             .iter()
-            .map(|l| l.var.as_ref().map(|v| v.iter().map(|&x| x as f64).collect()))
+            .map(|l| {
+                l.var
+                    .as_ref()
+                    .map(|v| v.iter().map(|&x| x as f64).collect())
+            })
             .collect(),
         dims: layers.iter().map(|l| (l.n_in, l.n_out)).collect(),
     }
@@ -106,7 +117,11 @@ fn check(gaussian: bool) {
     net.add_head(3, 2.5, lv, 11);
     let steps = 12;
     let active: Vec<Vec<u16>> = (0..steps)
-        .map(|t| (0..6u16).filter(|&j| (t * 7 + j as usize * 3) % 5 < 2).collect())
+        .map(|t| {
+            (0..6u16)
+                .filter(|&j| (t * 7 + j as usize * 3) % 5 < 2)
+                .collect()
+        })
         .collect();
     let input = SpikeTrain::from_steps(6, &active);
     let label = 1;
@@ -114,7 +129,10 @@ fn check(gaussian: bool) {
     let mut rng = super::sample_rng(5);
     forward::run(&net, 0, &input, Some(&mut rng), &mut fwd);
     let ofix: Vec<Vec<u8>> = fwd.tapes.iter().map(|t| t.o.clone()).collect();
-    assert!(fwd.tapes.iter().all(|t| (0..t.steps).any(|s| !t.active_at(s).is_empty())));
+    assert!(fwd
+        .tapes
+        .iter()
+        .all(|t| (0..t.steps).any(|s| !t.active_at(s).is_empty())));
     let mut g = SampleGrad::default();
     let mut bwd = Backward::default();
     let loss = sample_gradient(&net, 0, label, &input, &fwd, &cfg, &mut g, &mut bwd);
@@ -122,7 +140,10 @@ fn check(gaussian: bool) {
     let mut p = params_of(&net, 0);
     let mut rho0 = Vec::new();
     let l0 = surrogate_loss(&p, &cfg, &input, label, &ofix, &mut rho0);
-    assert!((l0 - loss as f64).abs() < 1e-4, "surrogate {l0} vs trainer {loss}");
+    assert!(
+        (l0 - loss as f64).abs() < 1e-4,
+        "surrogate {l0} vs trainer {loss}"
+    );
     let analytic: Vec<_> = g.trunk.iter().chain(std::iter::once(&g.head)).collect();
     let h = 1e-5;
     let mut checked = 0;
@@ -144,7 +165,11 @@ fn check(gaussian: bool) {
                 } as f64;
                 let err = (fd - an).abs() / (1e-3 + fd.abs().max(an.abs()));
                 worst = worst.max(err);
-                assert!(err < 2e-2, "layer {k} w {w} {}: fd {fd} analytic {an}", ["mu", "var"][which]);
+                assert!(
+                    err < 2e-2,
+                    "layer {k} w {w} {}: fd {fd} analytic {an}",
+                    ["mu", "var"][which]
+                );
                 if fd.abs() > 1e-4 {
                     checked += 1;
                 }
@@ -152,7 +177,10 @@ fn check(gaussian: bool) {
         }
     }
     // Make sure the check is not vacuous: many gradients are non-trivial.
-    assert!(checked > 40, "only {checked} non-zero gradients (worst rel err {worst})");
+    assert!(
+        checked > 40,
+        "only {checked} non-zero gradients (worst rel err {worst})"
+    );
 }
 
 fn get(p: &Params, k: usize, w: usize, which: usize) -> f64 {

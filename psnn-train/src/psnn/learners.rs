@@ -16,17 +16,32 @@ use crate::data::{Sample, TaskData, N_CHANNELS};
 use crate::learner::{ContinualLearner, Progress};
 
 fn items(task: &TaskData, head: usize) -> Vec<Item<'_>> {
-    task.train.iter().map(|s| Item { sample: s, head }).collect()
+    task.train
+        .iter()
+        .map(|s| Item { sample: s, head })
+        .collect()
 }
 
-fn ensure_head(net: &mut Network, task_id: usize, n_classes: usize, cfg: &PsnnConfig, seed: u64, gaussian: bool) {
+fn ensure_head(
+    net: &mut Network,
+    task_id: usize,
+    n_classes: usize,
+    cfg: &PsnnConfig,
+    seed: u64,
+    gaussian: bool,
+) {
     assert!(
         task_id <= net.heads.len(),
         "task {task_id} learnt before task {}",
         net.heads.len()
     );
     if task_id == net.heads.len() {
-        net.add_head(n_classes, cfg.init_gain, gaussian.then_some(cfg.init_logvar), seed);
+        net.add_head(
+            n_classes,
+            cfg.init_gain,
+            gaussian.then_some(cfg.init_logvar),
+            seed,
+        );
     }
 }
 
@@ -47,7 +62,14 @@ pub struct PsnnNaive {
 impl PsnnNaive {
     /// A fresh point-estimate PSNN.
     pub fn new(cfg: PsnnConfig, seed: u64) -> Self {
-        let net = Network::new(cfg.neuron(), N_CHANNELS, &cfg.hidden, cfg.init_gain, None, seed);
+        let net = Network::new(
+            cfg.neuron(),
+            N_CHANNELS,
+            &cfg.hidden,
+            cfg.init_gain,
+            None,
+            seed,
+        );
         Self { cfg, net, seed }
     }
 }
@@ -57,12 +79,34 @@ impl ContinualLearner for PsnnNaive {
         "psnn-naive"
     }
     fn learn_task(&mut self, task_id: usize, task: &TaskData, progress: &mut dyn FnMut(&Progress)) {
-        ensure_head(&mut self.net, task_id, task.n_classes, &self.cfg, self.seed, false);
+        ensure_head(
+            &mut self.net,
+            task_id,
+            task.n_classes,
+            &self.cfg,
+            self.seed,
+            false,
+        );
         let it = items(task, task_id);
-        trainer::fit(&mut self.net, &it, &[task_id], &self.cfg, None, self.seed, task_id, progress);
+        trainer::fit(
+            &mut self.net,
+            &it,
+            &[task_id],
+            &self.cfg,
+            None,
+            self.seed,
+            task_id,
+            progress,
+        );
     }
     fn predict(&self, task_id: usize, samples: &[Sample]) -> Vec<u16> {
-        trainer::predict(&self.net, task_id, samples, self.cfg.eval, eval_seed(self.seed, task_id))
+        trainer::predict(
+            &self.net,
+            task_id,
+            samples,
+            self.cfg.eval,
+            eval_seed(self.seed, task_id),
+        )
     }
     fn trunk_params(&self) -> usize {
         self.net.trunk_params()
@@ -88,7 +132,14 @@ pub struct PsnnJoint {
 impl PsnnJoint {
     /// A fresh point-estimate PSNN for joint training.
     pub fn new(cfg: PsnnConfig, seed: u64) -> Self {
-        let net = Network::new(cfg.neuron(), N_CHANNELS, &cfg.hidden, cfg.init_gain, None, seed);
+        let net = Network::new(
+            cfg.neuron(),
+            N_CHANNELS,
+            &cfg.hidden,
+            cfg.init_gain,
+            None,
+            seed,
+        );
         Self { cfg, net, seed }
     }
 }
@@ -99,9 +150,25 @@ impl ContinualLearner for PsnnJoint {
     }
     fn learn_task(&mut self, task_id: usize, task: &TaskData, progress: &mut dyn FnMut(&Progress)) {
         // Called only by runners that ignore `is_joint`: a single task is its own union.
-        ensure_head(&mut self.net, task_id, task.n_classes, &self.cfg, self.seed, false);
+        ensure_head(
+            &mut self.net,
+            task_id,
+            task.n_classes,
+            &self.cfg,
+            self.seed,
+            false,
+        );
         let it = items(task, task_id);
-        trainer::fit(&mut self.net, &it, &[task_id], &self.cfg, None, self.seed, task_id, progress);
+        trainer::fit(
+            &mut self.net,
+            &it,
+            &[task_id],
+            &self.cfg,
+            None,
+            self.seed,
+            task_id,
+            progress,
+        );
     }
     fn is_joint(&self) -> bool {
         true
@@ -113,10 +180,25 @@ impl ContinualLearner for PsnnJoint {
             all.extend(items(t, k));
         }
         let heads: Vec<usize> = (0..tasks.len()).collect();
-        trainer::fit(&mut self.net, &all, &heads, &self.cfg, None, self.seed, 0, progress);
+        trainer::fit(
+            &mut self.net,
+            &all,
+            &heads,
+            &self.cfg,
+            None,
+            self.seed,
+            0,
+            progress,
+        );
     }
     fn predict(&self, task_id: usize, samples: &[Sample]) -> Vec<u16> {
-        trainer::predict(&self.net, task_id, samples, self.cfg.eval, eval_seed(self.seed, task_id))
+        trainer::predict(
+            &self.net,
+            task_id,
+            samples,
+            self.cfg.eval,
+            eval_seed(self.seed, task_id),
+        )
     }
     fn trunk_params(&self) -> usize {
         self.net.trunk_params()
@@ -168,7 +250,10 @@ impl PsnnVcl {
     /// Continue from a trained network (e.g. decoded from a model file): its posterior is the prior of
     /// the next task, whose index is the number of heads it has.
     pub fn resume(cfg: PsnnConfig, net: Network, seed: u64) -> Self {
-        assert!(net.trunk.iter().all(|l| l.is_gaussian()), "resume needs a VCL model");
+        assert!(
+            net.trunk.iter().all(|l| l.is_gaussian()),
+            "resume needs a VCL model"
+        );
         let trunk_prior = net.trunk.iter().map(Gaussian::of_layer).collect();
         Self {
             cfg,
@@ -184,7 +269,14 @@ impl ContinualLearner for PsnnVcl {
         "psnn-vcl"
     }
     fn learn_task(&mut self, task_id: usize, task: &TaskData, progress: &mut dyn FnMut(&Progress)) {
-        ensure_head(&mut self.net, task_id, task.n_classes, &self.cfg, self.seed, true);
+        ensure_head(
+            &mut self.net,
+            task_id,
+            task.n_classes,
+            &self.cfg,
+            self.seed,
+            true,
+        );
         let head_prior = Gaussian::isotropic(self.net.heads[task_id].mu.len(), self.cfg.prior_var);
         let kl = KlTerm {
             trunk: self.trunk_prior.clone(),
@@ -192,12 +284,27 @@ impl ContinualLearner for PsnnVcl {
             n_data: task.train.len().max(1),
         };
         let it = items(task, task_id);
-        trainer::fit(&mut self.net, &it, &[task_id], &self.cfg, Some(&kl), self.seed, task_id, progress);
+        trainer::fit(
+            &mut self.net,
+            &it,
+            &[task_id],
+            &self.cfg,
+            Some(&kl),
+            self.seed,
+            task_id,
+            progress,
+        );
         // Alg. 1 line 6: this posterior is the next task's prior.
         self.trunk_prior = self.net.trunk.iter().map(Gaussian::of_layer).collect();
     }
     fn predict(&self, task_id: usize, samples: &[Sample]) -> Vec<u16> {
-        trainer::predict(&self.net, task_id, samples, self.cfg.eval, eval_seed(self.seed, task_id))
+        trainer::predict(
+            &self.net,
+            task_id,
+            samples,
+            self.cfg.eval,
+            eval_seed(self.seed, task_id),
+        )
     }
     fn trunk_params(&self) -> usize {
         self.net.trunk_params()

@@ -24,7 +24,7 @@ pub use network::{Layer, Network};
 
 /// The per-sample random stream of the forward pass (the one psnn-core's engine uses, so a trainer
 /// forward and a device forward with the same seed draw the same spikes).
-pub type SampleRng = rand::rngs::SmallRng;
+pub type SampleRng = psnn_core::rng::Xoshiro128PlusPlus;
 
 /// A fresh per-sample stream from a 64-bit seed.
 pub fn sample_rng(seed: u64) -> SampleRng {

@@ -129,7 +129,13 @@ impl Network {
     }
 
     /// Append a freshly initialised head for a task with `n_classes` classes; returns its index.
-    pub fn add_head(&mut self, n_classes: usize, gain: f32, logvar: Option<f32>, seed: u64) -> usize {
+    pub fn add_head(
+        &mut self,
+        n_classes: usize,
+        gain: f32,
+        logvar: Option<f32>,
+        seed: u64,
+    ) -> usize {
         let k = self.heads.len();
         self.heads.push(Layer::init(
             self.trunk_out(),
@@ -182,7 +188,11 @@ mod tests {
         let b = Layer::init(156, 128, 1.0, Some(-11.0), 7);
         assert_eq!(a, b);
         let var = a.mu.iter().map(|x| x * x).sum::<f32>() / a.mu.len() as f32;
-        assert!((var * 156.0 - 1.0).abs() < 0.05, "var·fan_in = {}", var * 156.0);
+        assert!(
+            (var * 156.0 - 1.0).abs() < 0.05,
+            "var·fan_in = {}",
+            var * 156.0
+        );
         assert!((a.var.as_ref().unwrap()[0] - (-11.0f32).exp()).abs() < 1e-12);
     }
 }

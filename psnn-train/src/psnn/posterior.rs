@@ -73,7 +73,12 @@ mod tests {
 
     #[test]
     fn kl_gradient_matches_finite_differences() {
-        let mut q = Layer::from_parts(2, 2, vec![0.3, -0.2, 0.5, 0.1], Some(vec![0.1, 0.2, 0.05, 0.4]));
+        let mut q = Layer::from_parts(
+            2,
+            2,
+            vec![0.3, -0.2, 0.5, 0.1],
+            Some(vec![0.1, 0.2, 0.05, 0.4]),
+        );
         let p = Gaussian {
             mu: vec![0.0, 0.1, -0.3, 0.2],
             var: vec![1.0, 0.5, 0.2, 2.0],
@@ -90,7 +95,11 @@ mod tests {
             let b = kl(&q, &p);
             q.mu[k] = m0;
             let fd = (a - b) / (2.0 * h as f64);
-            assert!((fd - gm[k] as f64).abs() < 1e-3, "mu {k}: {fd} vs {}", gm[k]);
+            assert!(
+                (fd - gm[k] as f64).abs() < 1e-3,
+                "mu {k}: {fd} vs {}",
+                gm[k]
+            );
             let l0 = q.logvar.as_ref().unwrap()[k];
             q.logvar.as_mut().unwrap()[k] = l0 + h;
             let a = kl(&q, &p);
@@ -98,7 +107,11 @@ mod tests {
             let b = kl(&q, &p);
             q.logvar.as_mut().unwrap()[k] = l0;
             let fd = (a - b) / (2.0 * h as f64);
-            assert!((fd - gl[k] as f64).abs() < 1e-3, "lv {k}: {fd} vs {}", gl[k]);
+            assert!(
+                (fd - gl[k] as f64).abs() < 1e-3,
+                "lv {k}: {fd} vs {}",
+                gl[k]
+            );
         }
     }
 }

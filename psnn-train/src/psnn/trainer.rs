@@ -122,10 +122,10 @@ fn apply(
     let inv_b = 1.0 / batch as f32;
     let kl_scale = kl.map_or(0.0, |k| cfg.kl_scale / k.n_data as f32);
     let update = |layer: &mut super::network::Layer,
-                      g: &LayerGrad,
-                      prior: Option<&Gaussian>,
-                      adam_mu: &mut Adam,
-                      adam_lv: &mut Option<Adam>| {
+                  g: &LayerGrad,
+                  prior: Option<&Gaussian>,
+                  adam_mu: &mut Adam,
+                  adam_lv: &mut Option<Adam>| {
         let mut g_mu: Vec<f32> = g.mu.iter().map(|x| x * inv_b).collect();
         if let (Some(gv), Some(var), Some(a_lv)) = (&g.var, &layer.var, adam_lv) {
             let mut g_lv: Vec<f32> = gv.iter().zip(var).map(|(x, v)| x * inv_b * v).collect();
@@ -167,8 +167,12 @@ pub fn fit(
     let mut workers: Vec<Worker> = vec![Worker::default(); b];
     let mut order: Vec<usize> = (0..items.len()).collect();
     for epoch in 0..cfg.epochs {
-        let mut shuffle_rng =
-            rand::rngs::StdRng::seed_from_u64(super::mix_seed(&[seed, task as u64, epoch as u64, 0x5EED]));
+        let mut shuffle_rng = rand::rngs::StdRng::seed_from_u64(super::mix_seed(&[
+            seed,
+            task as u64,
+            epoch as u64,
+            0x5EED,
+        ]));
         order.shuffle(&mut shuffle_rng);
         let mut loss_sum = 0.0f64;
         for (bi, chunk) in order.chunks(b).enumerate() {
@@ -181,7 +185,13 @@ pub fn fit(
                     let pos = (bi * b + k) as u64;
                     let mut rng =
                         super::sample_rng(super::mix_seed(&[seed, task as u64, epoch as u64, pos]));
-                    forward::run(net_ref, it.head, &it.sample.spikes, Some(&mut rng), &mut w.fwd);
+                    forward::run(
+                        net_ref,
+                        it.head,
+                        &it.sample.spikes,
+                        Some(&mut rng),
+                        &mut w.fwd,
+                    );
                     sample_gradient(
                         net_ref,
                         it.head,
@@ -222,7 +232,13 @@ pub fn fit(
     }
 }
 
-/// Predicted labels through head `head` under `mode`; sample `k` uses streams seeded by `(seed, k, pass)`.
+/// Seed of evaluation sample `k` (pass `p` uses `sample_seed + p`, as psnn-core's MC voting).
+pub fn sample_seed(seed: u64, k: usize) -> u64 {
+    super::mix_seed(&[seed, k as u64])
+}
+
+/// Predicted labels through head `head` under `mode`; sample `k`, pass `p` uses the stream seeded with
+/// `sample_seed(seed, k) + p` — exactly what psnn-core's `mc_vote` does, so device and trainer agree.
 pub fn predict(
     net: &Network,
     head: usize,
@@ -234,19 +250,18 @@ pub fn predict(
         .par_iter()
         .enumerate()
         .map_init(Forward::default, |fwd, (k, s)| match mode {
-            super::EvalMode::Deterministic => {
-                forward::argmax(&forward::counts::<super::SampleRng>(net, head, &s.spikes, None, fwd))
-            }
+            super::EvalMode::Deterministic => forward::argmax(
+                &forward::counts::<super::SampleRng>(net, head, &s.spikes, None, fwd),
+            ),
             super::EvalMode::Stochastic { passes } => {
-                let mut total = vec![0u32; net.heads[head].n_out];
+                let mut votes = vec![0u32; net.heads[head].n_out];
+                let base = sample_seed(seed, k);
                 for p in 0..passes.max(1) {
-                    let mut rng = super::sample_rng(super::mix_seed(&[seed, k as u64, p as u64]));
+                    let mut rng = super::sample_rng(base.wrapping_add(p as u64));
                     let c = forward::counts(net, head, &s.spikes, Some(&mut rng), fwd);
-                    for (a, b) in total.iter_mut().zip(c) {
-                        *a += b;
-                    }
+                    votes[forward::argmax(&c) as usize] += 1;
                 }
-                forward::argmax(&total)
+                forward::argmax(&votes)
             }
         })
         .collect()
