@@ -6,6 +6,8 @@ pub mod data;
 pub mod device;
 pub mod export;
 pub mod learner;
+pub mod metrics;
 pub mod optim;
 pub mod probe;
+pub mod protocol;
 pub mod psnn;
