@@ -1,6 +1,12 @@
 //! `psnn-cli`: the psnn command line.
 use clap::{Parser, Subcommand};
 
+mod cmd_bench;
+mod cmd_common;
+mod cmd_eval;
+mod cmd_train;
+mod cmd_tune;
+
 #[derive(Parser)]
 #[command(
     name = "psnn-cli",
@@ -16,11 +22,30 @@ struct Cli {
 enum Command {
     /// Print the version of the model format this build reads and writes.
     Version,
+    /// Train a PSNN method on the task sequence and write the model file psnn-core loads.
+    Train(cmd_train::TrainCmd),
+    /// Train methods × seeds and evaluate them through psnn-core (f32 and fixed point).
+    Eval(cmd_eval::EvalCmd),
+    /// Grid-search PSNN hyper-parameters on a validation carve-out of the training data.
+    Tune(cmd_tune::TuneCmd),
+    /// Time the training of one method (s/epoch per task, total, peak memory).
+    Bench(cmd_bench::BenchCmd),
 }
 
 fn main() {
     let cli = Cli::parse();
     match cli.command {
         Command::Version => println!("psnn-cli {}", env!("CARGO_PKG_VERSION")),
+        Command::Train(a) => exit_on_error(cmd_train::run(&a)),
+        Command::Eval(a) => exit_on_error(cmd_eval::run(&a)),
+        Command::Tune(a) => exit_on_error(cmd_tune::run(&a)),
+        Command::Bench(a) => exit_on_error(cmd_bench::run(&a)),
+    }
+}
+
+fn exit_on_error(r: Result<(), String>) {
+    if let Err(e) = r {
+        eprintln!("error: {e}");
+        std::process::exit(2);
     }
 }

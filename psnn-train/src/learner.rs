@@ -50,4 +50,9 @@ pub trait ContinualLearner: Send {
     fn psnn_network(&self) -> Option<&crate::psnn::Network> {
         None
     }
+
+    /// How the PSNN is queried at test time (so the device evaluation matches `predict`).
+    fn psnn_eval_mode(&self) -> Option<crate::psnn::EvalMode> {
+        None
+    }
 }

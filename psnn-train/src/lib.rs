@@ -4,8 +4,10 @@
 
 pub mod data;
 pub mod device;
+pub mod experiment;
 pub mod export;
 pub mod learner;
+pub mod methods;
 pub mod metrics;
 pub mod optim;
 pub mod probe;

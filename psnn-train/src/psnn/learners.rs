@@ -45,8 +45,24 @@ fn ensure_head(
     }
 }
 
-fn eval_seed(seed: u64, head: usize) -> u64 {
+/// Evaluation seed of head `head` of a run seeded `seed` (shared with the device evaluation).
+pub fn eval_seed(seed: u64, head: usize) -> u64 {
     super::mix_seed(&[seed, head as u64, 0xE7A1])
+}
+
+/// Predictions through `head`; a head that does not exist yet (a task not learnt) predicts class 0
+/// for every sample — the untrained baseline of the protocol's `b` row.
+fn predict_or_untrained(
+    net: &Network,
+    head: usize,
+    samples: &[Sample],
+    cfg: &PsnnConfig,
+    seed: u64,
+) -> Vec<u16> {
+    if head >= net.heads.len() {
+        return vec![0; samples.len()];
+    }
+    trainer::predict(net, head, samples, cfg.eval, eval_seed(seed, head))
 }
 
 /// PSNN-NAIVE.
@@ -100,13 +116,7 @@ impl ContinualLearner for PsnnNaive {
         );
     }
     fn predict(&self, task_id: usize, samples: &[Sample]) -> Vec<u16> {
-        trainer::predict(
-            &self.net,
-            task_id,
-            samples,
-            self.cfg.eval,
-            eval_seed(self.seed, task_id),
-        )
+        predict_or_untrained(&self.net, task_id, samples, &self.cfg, self.seed)
     }
     fn trunk_params(&self) -> usize {
         self.net.trunk_params()
@@ -116,6 +126,9 @@ impl ContinualLearner for PsnnNaive {
     }
     fn psnn_network(&self) -> Option<&Network> {
         Some(&self.net)
+    }
+    fn psnn_eval_mode(&self) -> Option<super::EvalMode> {
+        Some(self.cfg.eval)
     }
 }
 
@@ -192,13 +205,7 @@ impl ContinualLearner for PsnnJoint {
         );
     }
     fn predict(&self, task_id: usize, samples: &[Sample]) -> Vec<u16> {
-        trainer::predict(
-            &self.net,
-            task_id,
-            samples,
-            self.cfg.eval,
-            eval_seed(self.seed, task_id),
-        )
+        predict_or_untrained(&self.net, task_id, samples, &self.cfg, self.seed)
     }
     fn trunk_params(&self) -> usize {
         self.net.trunk_params()
@@ -208,6 +215,9 @@ impl ContinualLearner for PsnnJoint {
     }
     fn psnn_network(&self) -> Option<&Network> {
         Some(&self.net)
+    }
+    fn psnn_eval_mode(&self) -> Option<super::EvalMode> {
+        Some(self.cfg.eval)
     }
 }
 
@@ -298,13 +308,7 @@ impl ContinualLearner for PsnnVcl {
         self.trunk_prior = self.net.trunk.iter().map(Gaussian::of_layer).collect();
     }
     fn predict(&self, task_id: usize, samples: &[Sample]) -> Vec<u16> {
-        trainer::predict(
-            &self.net,
-            task_id,
-            samples,
-            self.cfg.eval,
-            eval_seed(self.seed, task_id),
-        )
+        predict_or_untrained(&self.net, task_id, samples, &self.cfg, self.seed)
     }
     fn trunk_params(&self) -> usize {
         self.net.trunk_params()
@@ -314,5 +318,8 @@ impl ContinualLearner for PsnnVcl {
     }
     fn psnn_network(&self) -> Option<&Network> {
         Some(&self.net)
+    }
+    fn psnn_eval_mode(&self) -> Option<super::EvalMode> {
+        Some(self.cfg.eval)
     }
 }

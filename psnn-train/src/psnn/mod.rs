@@ -19,7 +19,7 @@ pub mod posterior;
 pub mod trainer;
 
 pub use config::{EvalMode, PsnnConfig};
-pub use learners::{PsnnJoint, PsnnNaive, PsnnVcl};
+pub use learners::{eval_seed, PsnnJoint, PsnnNaive, PsnnVcl};
 pub use network::{Layer, Network};
 
 /// The per-sample random stream of the forward pass (the one psnn-core's engine uses, so a trainer

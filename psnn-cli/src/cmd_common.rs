@@ -1,0 +1,152 @@
+//! Options shared by the training commands: data selection, PSNN hyper-parameters, progress display.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use psnn_train::data::synthetic::{generate, SyntheticConfig};
+use psnn_train::data::Benchmark;
+use psnn_train::learner::Progress;
+use psnn_train::methods::MethodConfig;
+use psnn_train::psnn::EvalMode;
+
+/// Which data to use.
+#[derive(Args, Debug, Clone)]
+pub struct DataArgs {
+    /// NeuTouch benchmark folder (VT-SNN layout). Default: the built-in synthetic benchmark.
+    #[arg(long)]
+    pub data: Option<PathBuf>,
+    /// Seed of the synthetic generator.
+    #[arg(long, default_value_t = 0)]
+    pub data_seed: u64,
+    /// Difficulty of the synthetic generator (1.0 = calibrated).
+    #[arg(long, default_value_t = 1.0)]
+    pub difficulty: f32,
+    /// Samples per class of the synthetic generator (default: Table I counts).
+    #[arg(long)]
+    pub per_class: Option<usize>,
+}
+
+impl DataArgs {
+    /// Load or generate the benchmark.
+    pub fn load(&self) -> Result<Benchmark, String> {
+        if let Some(dir) = &self.data {
+            return Err(format!(
+                "reading NeuTouch folders ({}) is not wired into this build yet; omit --data to use the built-in synthetic benchmark",
+                dir.display()
+            ));
+        }
+        Ok(generate(&SyntheticConfig {
+            seed: self.data_seed,
+            difficulty: self.difficulty,
+            per_class: self.per_class,
+            ..SyntheticConfig::default()
+        }))
+    }
+}
+
+/// Protocol settings and PSNN hyper-parameters (defaults: the documented working configuration).
+#[derive(Args, Debug, Clone)]
+pub struct TrainArgs {
+    /// Epochs per task (paper: 50).
+    #[arg(long, default_value_t = 50)]
+    pub epochs: usize,
+    /// Mini-batch size (paper: 20).
+    #[arg(long, default_value_t = 20)]
+    pub batch_size: usize,
+    /// Adam learning rate (paper: 1e-3).
+    #[arg(long, default_value_t = 1e-3)]
+    pub lr: f32,
+    /// Membrane decay τ.
+    #[arg(long)]
+    pub tau: Option<f32>,
+    /// Threshold V_th.
+    #[arg(long)]
+    pub v_th: Option<f32>,
+    /// Logit scale λ.
+    #[arg(long)]
+    pub lambda: Option<f32>,
+    /// Base escape noise σ₀.
+    #[arg(long)]
+    pub base_sigma: Option<f32>,
+    /// Initial log-variance of VCL posteriors.
+    #[arg(long)]
+    pub init_logvar: Option<f32>,
+    /// Variance of the task-1 / new-head prior.
+    #[arg(long)]
+    pub prior_var: Option<f32>,
+    /// Multiplier of KL/N_task.
+    #[arg(long)]
+    pub kl_scale: Option<f32>,
+    /// Learning-rate multiplier of the log-variances.
+    #[arg(long)]
+    pub logvar_lr_scale: Option<f32>,
+    /// Monte-Carlo passes at test time (majority vote); 0 = deterministic firing.
+    #[arg(long)]
+    pub eval_passes: Option<usize>,
+}
+
+impl TrainArgs {
+    /// The method configuration these flags describe.
+    pub fn method_config(&self) -> MethodConfig {
+        let mut c = MethodConfig {
+            epochs: self.epochs,
+            batch_size: self.batch_size,
+            lr: self.lr,
+            ..MethodConfig::default()
+        };
+        let p = &mut c.psnn;
+        macro_rules! set {
+            ($($f:ident => $g:ident),*) => { $( if let Some(v) = self.$f { p.$g = v; } )* };
+        }
+        set!(tau => tau, v_th => v_th, lambda => lambda, base_sigma => base_sigma,
+             init_logvar => init_logvar, prior_var => prior_var, kl_scale => kl_scale,
+             logvar_lr_scale => logvar_lr_scale);
+        if let Some(k) = self.eval_passes {
+            p.eval = if k == 0 {
+                EvalMode::Deterministic
+            } else {
+                EvalMode::Stochastic { passes: k }
+            };
+        }
+        c
+    }
+}
+
+/// Parse `1,2,3` or `1..5` (exclusive end) into seeds.
+pub fn parse_seeds(s: &str) -> Result<Vec<u64>, String> {
+    if let Some((a, b)) = s.split_once("..") {
+        let a: u64 = a
+            .trim()
+            .parse()
+            .map_err(|_| format!("bad seed range `{s}`"))?;
+        let b: u64 = b
+            .trim()
+            .parse()
+            .map_err(|_| format!("bad seed range `{s}`"))?;
+        return Ok((a..b).collect());
+    }
+    s.split(',')
+        .map(|x| x.trim().parse().map_err(|_| format!("bad seed `{x}`")))
+        .collect()
+}
+
+/// A progress bar over `total` epochs showing method, seed, task, epoch, loss and ETA.
+pub fn progress_bar(total: u64) -> ProgressBar {
+    let pb = ProgressBar::new(total);
+    pb.set_style(
+        ProgressStyle::with_template(
+            "{bar:30} {pos}/{len} epochs  {msg}  [{elapsed_precise} < {eta}]",
+        )
+        .expect("valid template"),
+    );
+    pb
+}
+
+/// The message of one progress report.
+pub fn progress_message(method: &str, seed: u64, p: &Progress) -> String {
+    format!(
+        "{method} seed {seed} task {} epoch {}/{} loss {:.4}",
+        p.task, p.epoch, p.epochs, p.loss
+    )
+}

@@ -1,0 +1,367 @@
+//! The evaluation runner: methods × seeds on one benchmark → accuracy matrices, summaries, JSON.
+//!
+//! PSNN methods are evaluated **through psnn-core**: after each task the network is exported to an
+//! f32 and a fixed-point model file, decoded, and every test set is classified by the device engine
+//! (the quantisation gap is the difference of the two). Methods without a PSNN (ANN baselines) are
+//! evaluated with their own `predict`.
+
+use std::time::Instant;
+
+use psnn_core::model::{Model, Numeric};
+use serde_json::{json, Value};
+
+use crate::data::{Benchmark, Sample, TaskData};
+use crate::learner::{ContinualLearner, Progress};
+use crate::methods::{self, MethodConfig, UnknownMethod};
+use crate::metrics::{AccuracyMatrix, Summary};
+use crate::psnn::{eval_seed, EvalMode};
+
+/// What to run.
+#[derive(Clone, Debug)]
+pub struct ExperimentConfig {
+    /// Method names (see [`methods::NAMES`]).
+    pub methods: Vec<String>,
+    /// One run per seed (the seed drives initialisation, shuffling, spikes and evaluation).
+    pub seeds: Vec<u64>,
+    /// Hyper-parameters.
+    pub method: MethodConfig,
+    /// Evaluate PSNN methods through psnn-core (`true`) or the trainer's forward pass.
+    pub device: bool,
+}
+
+/// Why an experiment could not run.
+#[derive(Debug)]
+pub enum ExperimentError {
+    /// A method name is not in the registry.
+    Method(UnknownMethod),
+    /// Export or device evaluation failed.
+    Device(String),
+}
+
+impl std::fmt::Display for ExperimentError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ExperimentError::Method(e) => e.fmt(f),
+            ExperimentError::Device(e) => write!(f, "device evaluation: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for ExperimentError {}
+
+/// One run (one method, one seed).
+#[derive(Clone, Debug)]
+pub struct Run {
+    /// The seed.
+    pub seed: u64,
+    /// Accuracy matrix (f32 device engine for PSNN methods, else the learner's predict).
+    pub r: AccuracyMatrix,
+    /// Accuracy matrix on the fixed-point engine (PSNN methods evaluated on the device).
+    pub r_fixed: Option<AccuracyMatrix>,
+    /// Training seconds per task (one entry for joint training).
+    pub train_secs: Vec<f64>,
+    /// Sizes of the final f32 and fixed-point model files.
+    pub model_bytes: Option<(usize, usize)>,
+}
+
+/// All runs of one method.
+#[derive(Clone, Debug)]
+pub struct MethodResult {
+    /// Method name.
+    pub name: String,
+    /// Trunk parameters (the paper's #Params).
+    pub params: usize,
+    /// Head parameters of the final model.
+    pub head_params: usize,
+    /// Runs in seed order.
+    pub runs: Vec<Run>,
+}
+
+impl MethodResult {
+    fn summary(&self, f: impl Fn(&Run) -> Option<f64>) -> Option<Summary> {
+        let v: Vec<f64> = self.runs.iter().filter_map(f).collect();
+        Summary::of(&v)
+    }
+    /// ACC across seeds.
+    pub fn acc(&self) -> Option<Summary> {
+        self.summary(|r| r.r.acc())
+    }
+    /// BWT (Eq. 9, divided by T) across seeds.
+    pub fn bwt(&self) -> Option<Summary> {
+        self.summary(|r| r.r.bwt_paper())
+    }
+    /// BWT divided by T − 1 (GEM paper form) across seeds.
+    pub fn bwt_gem(&self) -> Option<Summary> {
+        self.summary(|r| r.r.bwt_gem())
+    }
+    /// ACC of the fixed-point engine across seeds.
+    pub fn acc_fixed(&self) -> Option<Summary> {
+        self.summary(|r| r.r_fixed.as_ref().and_then(AccuracyMatrix::acc))
+    }
+}
+
+/// The whole experiment.
+#[derive(Clone, Debug)]
+pub struct Report {
+    /// Where the data came from.
+    pub data: String,
+    /// Results per method, in the requested order.
+    pub methods: Vec<MethodResult>,
+}
+
+fn accuracy(pred: &[u16], samples: &[Sample]) -> f64 {
+    if samples.is_empty() {
+        return f64::NAN;
+    }
+    let ok = pred
+        .iter()
+        .zip(samples)
+        .filter(|(p, s)| **p == s.label)
+        .count();
+    ok as f64 / samples.len() as f64
+}
+
+/// Accuracies on every task's test set: `(trainer-or-f32-device, fixed-device)`.
+fn evaluate(
+    learner: &dyn ContinualLearner,
+    tasks: &[TaskData],
+    seed: u64,
+    device: bool,
+) -> Result<(Vec<f64>, Option<Vec<f64>>, Option<(usize, usize)>), ExperimentError> {
+    let net = match (device, learner.psnn_network()) {
+        (true, Some(net)) => net,
+        _ => {
+            let r = tasks
+                .iter()
+                .enumerate()
+                .map(|(j, t)| accuracy(&learner.predict(j, &t.test), &t.test))
+                .collect();
+            return Ok((r, None, None));
+        }
+    };
+    let mode: EvalMode = match learner.psnn_eval_mode() {
+        Some(m) => m,
+        None => EvalMode::Stochastic { passes: 1 },
+    };
+    let dev = |e: &dyn std::fmt::Display| ExperimentError::Device(e.to_string());
+    let f = crate::export::encode_network(net, Numeric::F32).map_err(|e| dev(&e))?;
+    let q = crate::export::encode_network(net, Numeric::Fixed).map_err(|e| dev(&e))?;
+    let mut out = Vec::new();
+    for bytes in [&f, &q] {
+        let model = Model::decode(bytes).map_err(|e| dev(&e))?;
+        let mut row = Vec::new();
+        for (j, t) in tasks.iter().enumerate() {
+            let pred = if j < model.heads().len() {
+                crate::device::predict(&model, j, &t.test, mode, eval_seed(seed, j))
+                    .map_err(|e| dev(&e))?
+            } else {
+                vec![0; t.test.len()]
+            };
+            row.push(accuracy(&pred, &t.test));
+        }
+        out.push(row);
+    }
+    let fixed = out.pop();
+    Ok((
+        out.pop().unwrap_or_default(),
+        fixed,
+        Some((f.len(), q.len())),
+    ))
+}
+
+/// Train and evaluate one method with one seed.
+pub fn run_one(
+    name: &str,
+    seed: u64,
+    bench: &Benchmark,
+    cfg: &ExperimentConfig,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<(Run, usize, usize), ExperimentError> {
+    let mut learner = methods::build(name, &cfg.method, seed).map_err(ExperimentError::Method)?;
+    let tasks = &bench.tasks;
+    let n = tasks.len();
+    let (b, _, _) = evaluate(&*learner, tasks, seed, cfg.device)?;
+    let mut rows = vec![None; n];
+    let mut rows_fixed = vec![None; n];
+    let mut train_secs = Vec::new();
+    let mut model_bytes = None;
+    let mut record = |i: usize, learner: &dyn ContinualLearner| -> Result<(), ExperimentError> {
+        let (r, rq, mb) = evaluate(learner, tasks, seed, cfg.device)?;
+        rows[i] = Some(r);
+        rows_fixed[i] = rq;
+        model_bytes = mb;
+        Ok(())
+    };
+    if learner.is_joint() {
+        let t = Instant::now();
+        learner.learn_joint(tasks, progress);
+        train_secs.push(t.elapsed().as_secs_f64());
+        record(n - 1, &*learner)?;
+    } else {
+        for (i, task) in tasks.iter().enumerate() {
+            let t = Instant::now();
+            learner.learn_task(i, task, progress);
+            train_secs.push(t.elapsed().as_secs_f64());
+            record(i, &*learner)?;
+        }
+    }
+    let matrix = |rows: Vec<Option<Vec<f64>>>| AccuracyMatrix {
+        tasks: tasks.iter().map(|t| t.name.clone()).collect(),
+        n_test: tasks.iter().map(|t| t.test.len()).collect(),
+        untrained: b.clone(),
+        rows,
+    };
+    let has_fixed = rows_fixed.iter().any(Option::is_some);
+    let run = Run {
+        seed,
+        r: matrix(rows),
+        r_fixed: has_fixed.then(|| matrix(rows_fixed)),
+        train_secs,
+        model_bytes,
+    };
+    Ok((run, learner.trunk_params(), learner.head_params()))
+}
+
+/// Run every method × seed. `progress(method, seed, p)` reports training progress.
+pub fn run(
+    bench: &Benchmark,
+    cfg: &ExperimentConfig,
+    progress: &mut dyn FnMut(&str, u64, &Progress),
+) -> Result<Report, ExperimentError> {
+    let mut methods_out = Vec::new();
+    for name in &cfg.methods {
+        let mut res = MethodResult {
+            name: name.clone(),
+            params: 0,
+            head_params: 0,
+            runs: Vec::new(),
+        };
+        for &seed in &cfg.seeds {
+            let (run, p, h) = run_one(name, seed, bench, cfg, &mut |p| progress(name, seed, p))?;
+            res.params = p;
+            res.head_params = h;
+            res.runs.push(run);
+        }
+        methods_out.push(res);
+    }
+    Ok(Report {
+        data: bench.source.to_string(),
+        methods: methods_out,
+    })
+}
+
+fn summary_json(s: Option<Summary>) -> Value {
+    match s {
+        Some(s) => {
+            json!({"mean": s.mean, "sem": if s.sem.is_finite() { json!(s.sem) } else { Value::Null }, "n": s.n})
+        }
+        None => Value::Null,
+    }
+}
+
+fn rows_json(m: &AccuracyMatrix) -> Value {
+    json!(m.rows)
+}
+
+impl Report {
+    /// The JSON document of `psnn-cli eval --json`.
+    pub fn to_json(&self) -> Value {
+        let mut methods = serde_json::Map::new();
+        for m in &self.methods {
+            let runs: Vec<Value> = m
+                .runs
+                .iter()
+                .map(|r| {
+                    json!({
+                        "seed": r.seed,
+                        "R": rows_json(&r.r),
+                        "acc": r.r.acc(),
+                        "bwt": r.r.bwt_paper(),
+                        "bwt_gem": r.r.bwt_gem(),
+                        "untrained": r.r.untrained,
+                        "R_fixed": r.r_fixed.as_ref().map(rows_json),
+                        "acc_fixed": r.r_fixed.as_ref().and_then(AccuracyMatrix::acc),
+                        "train_secs": r.train_secs,
+                        "model_bytes": r.model_bytes.map(|(f, q)| json!({"f32": f, "fixed": q})),
+                    })
+                })
+                .collect();
+            let gap = match (m.acc(), m.acc_fixed()) {
+                (Some(a), Some(q)) => json!(a.mean - q.mean),
+                _ => Value::Null,
+            };
+            methods.insert(
+                m.name.clone(),
+                json!({
+                    "params": m.params,
+                    "head_params": m.head_params,
+                    "acc": summary_json(m.acc()),
+                    "bwt": summary_json(m.bwt()),
+                    "bwt_gem": summary_json(m.bwt_gem()),
+                    "acc_fixed": summary_json(m.acc_fixed()),
+                    "quantisation_gap": gap,
+                    "tasks": m.runs.first().map(|r| r.r.tasks.clone()),
+                    "runs": runs,
+                }),
+            );
+        }
+        json!({"data": self.data, "methods": methods})
+    }
+
+    /// A human-readable table (one line per method) plus each run's final accuracy row.
+    pub fn table(&self) -> String {
+        let pct = |s: Option<Summary>| match s {
+            Some(s) if s.sem.is_finite() => {
+                format!("{:6.2} ± {:5.2}", 100.0 * s.mean, 100.0 * s.sem)
+            }
+            Some(s) => format!("{:6.2}        ", 100.0 * s.mean),
+            None => "   n/a         ".to_string(),
+        };
+        let num = |s: Option<Summary>| match s {
+            Some(s) if s.sem.is_finite() => format!("{:+.3} ± {:.3}", s.mean, s.sem),
+            Some(s) => format!("{:+.3}        ", s.mean),
+            None => "  n/a          ".to_string(),
+        };
+        let mut out = format!("data: {}\n", self.data);
+        out += "method       #Params  ACC(%) f32        BWT (Eq.9, /T)   BWT (/(T-1))     ACC(%) fixed     gap\n";
+        for m in &self.methods {
+            let gap = match (m.acc(), m.acc_fixed()) {
+                (Some(a), Some(q)) => format!("{:+.2}", 100.0 * (a.mean - q.mean)),
+                _ => "n/a".into(),
+            };
+            out += &format!(
+                "{:<12} {:>7}  {}  {}  {}  {}  {}\n",
+                m.name,
+                m.params,
+                pct(m.acc()),
+                num(m.bwt()),
+                num(m.bwt_gem()),
+                pct(m.acc_fixed()),
+                gap
+            );
+            for r in &m.runs {
+                let rows: Vec<String> =
+                    r.r.rows
+                        .iter()
+                        .map(|row| match row {
+                            Some(v) => format!(
+                                "[{}]",
+                                v.iter()
+                                    .map(|x| format!("{:.3}", x))
+                                    .collect::<Vec<_>>()
+                                    .join(" ")
+                            ),
+                            None => "-".into(),
+                        })
+                        .collect();
+                out += &format!(
+                    "    seed {:<4} R = {}  train {:.1}s\n",
+                    r.seed,
+                    rows.join(" "),
+                    r.train_secs.iter().sum::<f64>()
+                );
+            }
+        }
+        out
+    }
+}
