@@ -129,7 +129,12 @@ fn evaluate(
     device: bool,
 ) -> Result<(Vec<f64>, Option<Vec<f64>>, Option<(usize, usize)>), ExperimentError> {
     let net = match (device, learner.psnn_network()) {
-        (true, Some(net)) => net,
+        (true, Some(net)) if !net.heads.is_empty() => net,
+        (true, Some(_)) => {
+            // Nothing learnt yet: no head answers, the untrained baseline predicts class 0.
+            let r: Vec<f64> = tasks.iter().map(|t| accuracy(&vec![0; t.test.len()], &t.test)).collect();
+            return Ok((r.clone(), Some(r), None));
+        }
         _ => {
             let r = tasks
                 .iter()

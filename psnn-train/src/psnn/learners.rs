@@ -304,6 +304,9 @@ impl ContinualLearner for PsnnVcl {
             task_id,
             progress,
         );
+        for l in self.net.trunk.iter_mut().chain(self.net.heads.iter_mut()) {
+            l.canonicalise();
+        }
         // Alg. 1 line 6: this posterior is the next task's prior.
         self.trunk_prior = self.net.trunk.iter().map(Gaussian::of_layer).collect();
     }

@@ -59,6 +59,17 @@ impl Layer {
         }
     }
 
+    /// Re-derive log σ² from the σ² cache (`ln σ²`, as [`Layer::from_parts`] does), so that the state
+    /// equals what a model file (which stores σ²) decodes to: resuming from a file then continues
+    /// bit-for-bit like uninterrupted training.
+    pub fn canonicalise(&mut self) {
+        if let (Some(lv), Some(var)) = (&mut self.logvar, &self.var) {
+            for (l, &v) in lv.iter_mut().zip(var) {
+                *l = v.max(f32::MIN_POSITIVE).ln();
+            }
+        }
+    }
+
     /// Recompute the σ² cache after the log-variances changed.
     pub fn sync_var(&mut self) {
         self.var = self
