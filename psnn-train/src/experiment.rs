@@ -132,7 +132,10 @@ fn evaluate(
         (true, Some(net)) if !net.heads.is_empty() => net,
         (true, Some(_)) => {
             // Nothing learnt yet: no head answers, the untrained baseline predicts class 0.
-            let r: Vec<f64> = tasks.iter().map(|t| accuracy(&vec![0; t.test.len()], &t.test)).collect();
+            let r: Vec<f64> = tasks
+                .iter()
+                .map(|t| accuracy(&vec![0; t.test.len()], &t.test))
+                .collect();
             return Ok((r.clone(), Some(r), None));
         }
         _ => {

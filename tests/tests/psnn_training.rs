@@ -3,12 +3,13 @@
 
 use psnn_core::model::Numeric;
 use psnn_train::data::synthetic::{generate, SyntheticConfig};
-use psnn_train::data::Benchmark;
+use psnn_train::data::{Benchmark, Sample, SpikeTrain, TaskData};
 use psnn_train::export::{decode_network, encode_network};
 use psnn_train::learner::ContinualLearner;
 use psnn_train::methods::{build, MethodConfig};
-use psnn_train::protocol::run_sequence;
-use psnn_train::psnn::{PsnnConfig, PsnnVcl};
+use psnn_train::protocol::accuracy;
+use psnn_train::psnn::trainer::{mean_loss, Item};
+use psnn_train::psnn::{PsnnConfig, PsnnNaive, PsnnVcl};
 
 fn small_bench(per_class: usize, n_steps: usize) -> Benchmark {
     generate(&SyntheticConfig {
@@ -27,7 +28,10 @@ fn cfg(epochs: usize) -> MethodConfig {
 }
 
 fn train_bytes(method: &str, bench: &Benchmark, epochs: usize, threads: usize) -> Vec<u8> {
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
     pool.install(|| {
         let mut l = build(method, &cfg(epochs), 7).unwrap();
         for (k, t) in bench.tasks.iter().take(2).enumerate() {
@@ -47,7 +51,10 @@ fn same_seed_gives_the_same_model_bytes_for_any_thread_count() {
         assert_eq!(a, b, "{method}: 1 vs 2 threads");
         assert_eq!(a, c, "{method}: 1 vs 3 threads");
         // And the seed matters.
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
         let other = pool.install(|| {
             let mut l = build(method, &cfg(2), 8).unwrap();
             l.learn_task(0, &bench.tasks[0], &mut |_| {});
@@ -80,22 +87,121 @@ fn resuming_vcl_from_its_model_file_continues_exactly() {
     );
 }
 
+/// A toy task: class `c` fires a random group of 16 input channels at rate 0.25 during a class-specific
+/// time window of a 30-step recording (background 0.04). The first task's groups come from channels
+/// 0..40; the second task's from 60..100 while channels 0..40 carry dense uninformative noise (0.3),
+/// so learning it pushes a shared trunk to suppress exactly the first task's features.
+fn toy_task(name: &str, seed: u64, n_classes: usize, per_class: usize, second: bool) -> TaskData {
+    let mut s = seed;
+    let mut next = move || psnn_core::rng::splitmix64(&mut s);
+    let groups: Vec<Vec<u16>> = (0..n_classes)
+        .map(|_| {
+            let mut g: Vec<u16> = Vec::new();
+            while g.len() < 16 {
+                let c = (next() % 40) as u16 + if second { 60 } else { 0 };
+                if !g.contains(&c) {
+                    g.push(c);
+                }
+            }
+            g
+        })
+        .collect();
+    let windows: Vec<(usize, usize)> = (0..n_classes)
+        .map(|c| (2 + 3 * (c % 4), 14 + 3 * (c % 4)))
+        .collect();
+    let mut make = |c: usize, index: u32| {
+        let steps: Vec<Vec<u16>> = (0..30)
+            .map(|t| {
+                (0..156u16)
+                    .filter(|ch| {
+                        let on = groups[c].contains(ch) && t >= windows[c].0 && t < windows[c].1;
+                        let noise = second && *ch < 40;
+                        let p = if on {
+                            250
+                        } else if noise {
+                            300
+                        } else {
+                            40
+                        };
+                        next() % 1000 < p
+                    })
+                    .collect()
+            })
+            .collect();
+        Sample {
+            spikes: SpikeTrain::from_steps(156, &steps),
+            label: c as u16,
+            index,
+        }
+    };
+    let mut train = Vec::new();
+    let mut test = Vec::new();
+    for c in 0..n_classes {
+        for k in 0..per_class {
+            let smp = make(c, (c * per_class + k) as u32);
+            if k % 3 == 0 {
+                test.push(smp);
+            } else {
+                train.push(smp);
+            }
+        }
+    }
+    TaskData {
+        name: name.into(),
+        n_classes,
+        train,
+        test,
+    }
+}
+
 #[test]
 fn vcl_forgets_measurably_less_than_naive() {
-    // Container → Object, 10 samples per class, 60 steps: small enough for a test, large enough that
-    // NAIVE's shared trunk is overwritten by the second task.
-    let mut bench = small_bench(10, 60);
-    bench.tasks.truncate(2);
-    let mut bwt = Vec::new();
-    for method in ["psnn-naive", "psnn-vcl"] {
-        let mut l: Box<dyn ContinualLearner> = build(method, &cfg(12), 1).unwrap();
-        let r = run_sequence(&mut *l, &bench, &mut |_| {});
-        let first = r.r(0, 0).unwrap();
-        let after = r.r(1, 0).unwrap();
-        eprintln!("{method}: task 0 {first:.3} -> {after:.3}, task 1 {:.3}", r.r(1, 1).unwrap());
-        assert!(first > 0.15, "{method} must learn task 0 above chance (0.05): {first}");
-        bwt.push(after - first);
+    // Forgetting is measured on the first task's test cross-entropy (more sensitive than accuracy,
+    // which saturates on a toy task): how much worse the shared trunk serves task 0 after task 1.
+    let tasks = [
+        toy_task("a", 1, 6, 90, false),
+        toy_task("b", 2, 6, 90, true),
+    ];
+    let items: Vec<Item> = tasks[0]
+        .test
+        .iter()
+        .map(|s| Item { sample: s, head: 0 })
+        .collect();
+    let pc = PsnnConfig {
+        epochs: 15,
+        ..PsnnConfig::default()
+    };
+    let mut rise = Vec::new();
+    for vcl in [false, true] {
+        let mut l: Box<dyn ContinualLearner> = if vcl {
+            Box::new(PsnnVcl::new(pc.clone(), 1))
+        } else {
+            Box::new(PsnnNaive::new(pc.clone(), 1))
+        };
+        l.learn_task(0, &tasks[0], &mut |_| {});
+        let before = mean_loss(l.psnn_network().unwrap(), &items, &pc, 9);
+        let acc0 = accuracy(&*l, 0, &tasks[0].test);
+        l.learn_task(1, &tasks[1], &mut |_| {});
+        let after = mean_loss(l.psnn_network().unwrap(), &items, &pc, 9);
+        let acc1 = accuracy(&*l, 1, &tasks[1].test);
+        eprintln!(
+            "{}: task-0 CE {before:.3} -> {after:.3}; acc task 0 {acc0:.3}, task 1 {acc1:.3}",
+            l.name()
+        );
+        assert!(
+            acc0 > 0.6,
+            "{} must learn task 0 (chance 0.17): {acc0}",
+            l.name()
+        );
+        rise.push(after - before);
     }
-    assert!(bwt[0] < -0.08, "NAIVE must forget on this sequence: {}", bwt[0]);
-    assert!(bwt[1] > bwt[0] + 0.08, "VCL must forget clearly less: {bwt:?}");
+    assert!(
+        rise[0] > 0.03,
+        "NAIVE must forget on this sequence: CE rise {}",
+        rise[0]
+    );
+    assert!(
+        rise[1] < 0.3 * rise[0],
+        "VCL must forget clearly less: CE rises {rise:?}"
+    );
 }
