@@ -121,13 +121,17 @@ fn accuracy(pred: &[u16], samples: &[Sample]) -> f64 {
     ok as f64 / samples.len() as f64
 }
 
-/// Accuracies on every task's test set: `(trainer-or-f32-device, fixed-device)`.
+/// Accuracies on every task's test set: trainer-or-f32-device, fixed-point device, and the sizes of
+/// the two model files.
+type Evaluated = (Vec<f64>, Option<Vec<f64>>, Option<(usize, usize)>);
+
+/// Evaluate `learner` on every task's test set.
 fn evaluate(
     learner: &dyn ContinualLearner,
     tasks: &[TaskData],
     seed: u64,
     device: bool,
-) -> Result<(Vec<f64>, Option<Vec<f64>>, Option<(usize, usize)>), ExperimentError> {
+) -> Result<Evaluated, ExperimentError> {
     let net = match (device, learner.psnn_network()) {
         (true, Some(net)) if !net.heads.is_empty() => net,
         (true, Some(_)) => {

@@ -104,6 +104,7 @@ fn surrogate_loss(
     lse - logits[label]
 }
 
+#[allow(clippy::needless_range_loop)]
 fn check(gaussian: bool) {
     let cfg = PsnnConfig {
         hidden: vec![5, 4],

@@ -39,9 +39,8 @@ impl Gaussian {
 pub fn kl(q: &Layer, p: &Gaussian) -> f64 {
     let lv = q.logvar.as_ref().expect("KL of a point-estimate layer");
     let mut s = 0.0f64;
-    for k in 0..q.mu.len() {
-        let (mq, lq) = (q.mu[k] as f64, lv[k] as f64);
-        let (mp, vp) = (p.mu[k] as f64, p.var[k] as f64);
+    for (((&mq, &lq), &mp), &vp) in q.mu.iter().zip(lv).zip(&p.mu).zip(&p.var) {
+        let (mq, lq, mp, vp) = (mq as f64, lq as f64, mp as f64, vp as f64);
         s += vp.ln() - lq + (lq.exp() + (mq - mp) * (mq - mp)) / vp - 1.0;
     }
     0.5 * s

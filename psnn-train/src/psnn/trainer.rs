@@ -152,6 +152,7 @@ fn apply(
 
 /// Train `net` on `items` for `cfg.epochs` epochs (fresh Adam state), updating the trunk and the heads
 /// in `heads`. `kl` adds the VCL regulariser. `task` tags the random streams and the progress reports.
+#[allow(clippy::too_many_arguments)]
 pub fn fit(
     net: &mut Network,
     items: &[Item],
