@@ -49,10 +49,10 @@ impl LayerTape {
         self.steps = 0;
         for v in [&mut self.u, &mut self.rho, &mut self.sigma] {
             v.clear();
-            v.reserve(n * steps);
+            v.resize(n * steps, 0.0);
         }
         self.o.clear();
-        self.o.reserve(n * steps);
+        self.o.resize(n * steps, 0);
         self.offsets.clear();
         self.offsets.push(0);
         self.idx.clear();
@@ -123,27 +123,38 @@ fn step<R: rand::Rng + ?Sized>(
     // Without weight variances σ is the same for every neuron: the same call, hoisted.
     let const_sigma = lif::escape_sigma(p.base_sigma, 0.0, p.sigma_floor);
     let t = tape.steps;
+    let (u_hist, u_cur) = tape.u.split_at_mut(t * n);
+    let (o_hist, o_cur) = tape.o.split_at_mut(t * n);
+    let u_cur = &mut u_cur[..n];
+    let o_cur = &mut o_cur[..n];
+    let rho_cur = &mut tape.rho[t * n..t * n + n];
+    let sigma_cur = &mut tape.sigma[t * n..t * n + n];
+    let (u_prev, o_prev): (&[f32], &[u8]) = if t == 0 {
+        (&[], &[])
+    } else {
+        (&u_hist[(t - 1) * n..], &o_hist[(t - 1) * n..])
+    };
     for i in 0..n {
-        let (u_prev, o_prev) = if t == 0 {
+        let (up, op) = if t == 0 {
             (0.0, false)
         } else {
-            (tape.u[(t - 1) * n + i], tape.o[(t - 1) * n + i] != 0)
+            (u_prev[i], o_prev[i] != 0)
         };
         let sigma = if has_var {
             lif::escape_sigma(p.base_sigma, vacc[i], p.sigma_floor)
         } else {
             const_sigma
         };
-        let u = lif::membrane(u_prev, o_prev, p.tau, acc[i]);
+        let u = lif::membrane(up, op, p.tau, acc[i]);
         let rho = lif::firing_probability(u, p.v_th, sigma);
         let o = match rng {
             Some(r) => lif::bernoulli_spike(rho, r.next_u32()),
             None => lif::deterministic_spike(u, p.v_th),
         };
-        tape.u.push(u);
-        tape.rho.push(rho);
-        tape.sigma.push(sigma);
-        tape.o.push(o as u8);
+        u_cur[i] = u;
+        rho_cur[i] = rho;
+        sigma_cur[i] = sigma;
+        o_cur[i] = o as u8;
         if o {
             tape.idx.push(i as u16);
         }
