@@ -84,7 +84,7 @@ fn parse_grid(s: &str) -> Result<Vec<(String, Vec<f32>)>, String> {
 
 /// Run `tune`.
 pub fn run(a: &TuneCmd) -> Result<(), String> {
-    let bench = a.data.load()?.split_validation(a.val_frac, 0x7E57);
+    let bench = a.data.load()?.split_validation(a.val_frac, 1);
     let grid = parse_grid(&a.grid)?;
     let mut points: Vec<Vec<(String, f32)>> = vec![vec![]];
     for (k, vals) in &grid {
