@@ -16,6 +16,7 @@ fn main() {
     let mut data_seed = 0u64;
     let mut difficulty = 1.0f32;
     let mut tasks_n = 3usize;
+    let mut only: Option<usize> = None;
     for kv in &args[3.min(args.len())..] {
         let (k, v) = kv.split_once('=').expect("key=value");
         let f: f32 = v.parse().unwrap();
@@ -33,6 +34,7 @@ fn main() {
             "data" => data_seed = f as u64,
             "diff" => difficulty = f,
             "tasks" => tasks_n = f as usize,
+            "only" => only = Some(f as usize),
             _ => panic!("unknown key {k}"),
         }
     }
@@ -42,7 +44,11 @@ fn main() {
         difficulty,
         ..Default::default()
     });
-    let val = bench.split_validation(0.2, 1);
+    let mut val = bench.split_validation(0.2, 1);
+    if let Some(k) = only {
+        val.tasks = vec![val.tasks[k].clone()];
+        tasks_n = 1;
+    }
     let tasks = &val.tasks[..tasks_n];
     eprintln!("data {:.1}s", t0.elapsed().as_secs_f32());
     let mut l: Box<dyn ContinualLearner> = match method {

@@ -377,3 +377,60 @@ impl Report {
         out
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::data::synthetic::{generate, SyntheticConfig};
+
+    #[test]
+    fn report_json_has_the_documented_shape_and_device_matches_trainer() {
+        let bench = generate(&SyntheticConfig {
+            seed: 1,
+            per_class: Some(3),
+            n_steps: 30,
+            ..SyntheticConfig::default()
+        });
+        let mut cfg = ExperimentConfig {
+            methods: vec!["psnn-naive".into(), "psnn-jt".into()],
+            seeds: vec![4, 5],
+            method: MethodConfig {
+                epochs: 1,
+                ..MethodConfig::default()
+            },
+            device: true,
+        };
+        let mut reports = 0;
+        let rep = run(&bench, &cfg, &mut |_, _, _| reports += 1).unwrap();
+        assert_eq!(
+            reports,
+            2 * 3 + 2,
+            "one report per epoch: 3 tasks sequential, 1 joint, × 2 seeds"
+        );
+        let j = rep.to_json();
+        assert!(j["data"].as_str().unwrap().contains("synthetic"));
+        let naive = &j["methods"]["psnn-naive"];
+        assert_eq!(naive["params"], 36_352);
+        assert!(naive["acc"]["mean"].is_number() && naive["acc"]["sem"].is_number());
+        assert!(naive["bwt"]["mean"].is_number());
+        let run0 = &naive["runs"][0];
+        assert_eq!(run0["seed"], 4);
+        assert_eq!(run0["R"].as_array().unwrap().len(), 3);
+        assert!(run0["R_fixed"][2].is_array());
+        let jt = &j["methods"]["psnn-jt"];
+        assert!(
+            jt["bwt"].is_null()
+                && jt["runs"][0]["R"][0].is_null()
+                && jt["runs"][0]["R"][2].is_array()
+        );
+        // The f32 device engine reproduces the trainer's own predictions exactly.
+        cfg.device = false;
+        let rep2 = run(&bench, &cfg, &mut |_, _, _| {}).unwrap();
+        for (a, b) in rep.methods.iter().zip(&rep2.methods) {
+            for (ra, rb) in a.runs.iter().zip(&b.runs) {
+                assert_eq!(ra.r.rows, rb.r.rows, "{}", a.name);
+            }
+        }
+        assert!(rep.table().contains("psnn-naive"));
+    }
+}
