@@ -6,6 +6,7 @@ mod cmd_common;
 mod cmd_eval;
 mod cmd_train;
 mod cmd_tune;
+mod cmd_data;
 
 #[derive(Parser)]
 #[command(
@@ -30,6 +31,10 @@ enum Command {
     Tune(cmd_tune::TuneCmd),
     /// Time the training of one method (s/epoch per task, total, peak memory).
     Bench(cmd_bench::BenchCmd),
+    /// Write the synthetic NeuTouch-like benchmark in the published layout (npy + split files).
+    GenData(cmd_data::GenDataArgs),
+    /// Print activity statistics of a benchmark (default: the built-in synthetic one).
+    DataStats(cmd_data::DataStatsArgs),
 }
 
 fn main() {
@@ -40,12 +45,14 @@ fn main() {
         Command::Eval(a) => exit_on_error(cmd_eval::run(&a)),
         Command::Tune(a) => exit_on_error(cmd_tune::run(&a)),
         Command::Bench(a) => exit_on_error(cmd_bench::run(&a)),
+        Command::GenData(a) => exit_on_error(cmd_data::gen_data(&a)),
+        Command::DataStats(a) => exit_on_error(cmd_data::data_stats(&a)),
     }
 }
 
 fn exit_on_error(r: Result<(), String>) {
     if let Err(e) = r {
         eprintln!("error: {e}");
-        std::process::exit(2);
+        std::process::exit(1);
     }
 }
