@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
+use psnn_train::data::neutouch::{load_benchmark, NeuTouchConfig};
 use psnn_train::data::synthetic::{generate, SyntheticConfig};
 use psnn_train::data::Benchmark;
 use psnn_train::learner::Progress;
@@ -25,16 +26,18 @@ pub struct DataArgs {
     /// Samples per class of the synthetic generator (default: Table I counts).
     #[arg(long)]
     pub per_class: Option<usize>,
+    /// Split fold k of a NeuTouch folder (files `*_80_20_{k}.txt`).
+    #[arg(long, default_value_t = 1)]
+    pub split: u32,
 }
 
 impl DataArgs {
     /// Load or generate the benchmark.
     pub fn load(&self) -> Result<Benchmark, String> {
         if let Some(dir) = &self.data {
-            return Err(format!(
-                "reading NeuTouch folders ({}) is not wired into this build yet; omit --data to use the built-in synthetic benchmark",
-                dir.display()
-            ));
+            let mut cfg = NeuTouchConfig::new(dir);
+            cfg.split = self.split;
+            return load_benchmark(&cfg).map_err(|e| format!("{}: {e}", dir.display()));
         }
         Ok(generate(&SyntheticConfig {
             seed: self.data_seed,
