@@ -3,10 +3,10 @@ use clap::{Parser, Subcommand};
 
 mod cmd_bench;
 mod cmd_common;
+mod cmd_data;
 mod cmd_eval;
 mod cmd_train;
 mod cmd_tune;
-mod cmd_data;
 
 #[derive(Parser)]
 #[command(
