@@ -27,8 +27,8 @@ pub struct PsnnConfig {
     pub tau: f32,
     /// Firing threshold V_th (1.0; 0.5 was clearly worse in the reference).
     pub v_th: f32,
-    /// Logit scale λ: logits = λ · spike count of the head (0.2: with 150 steps counts reach ~100,
-    /// so λ 0.2 keeps the softmax out of saturation).
+    /// Logit scale λ: logits = λ · spike count of the head (0.2, the reference's value; 0.5 trained
+    /// Container no better and forgot more under NAIVE — see TRAINING.md).
     pub lambda: f32,
     /// Base escape noise σ₀: the point-estimate PSNN's σ, and the base term of VCL's σ_i(t) (0.25;
     /// 0.5 was clearly worse; without a base term VCL's σ is set by weight variances alone and the
@@ -52,7 +52,8 @@ pub struct PsnnConfig {
     pub prior_var: f32,
     /// Multiplier of KL/N_task in the loss (1.0 = Eq. 8 per sample).
     pub kl_scale: f32,
-    /// Evaluation mode of `predict`.
+    /// Evaluation mode of `predict` (default 5-pass MC voting: the network is trained stochastic, and
+    /// voting only costs inference).
     pub eval: EvalMode,
     /// Gradient magnitudes below this are flushed to zero in BPTT (τ^t decay otherwise produces
     /// subnormal floats, which made the reference 70× slower).
