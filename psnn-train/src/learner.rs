@@ -44,4 +44,15 @@ pub trait ContinualLearner: Send {
 
     /// Parameters of the task heads (reported separately).
     fn head_params(&self) -> usize;
+
+    /// The trained PSNN, for methods that have one (lets the runner export it and evaluate it through
+    /// psnn-core). `None` for ANN methods.
+    fn psnn_network(&self) -> Option<&crate::psnn::Network> {
+        None
+    }
+
+    /// How the PSNN is queried at test time (so the device evaluation matches `predict`).
+    fn psnn_eval_mode(&self) -> Option<crate::psnn::EvalMode> {
+        None
+    }
 }

@@ -4,9 +4,14 @@
 
 pub mod cache;
 pub mod data;
+pub mod device;
+pub mod experiment;
+pub mod export;
 pub mod firmware;
 pub mod learner;
+pub mod methods;
 pub mod metrics;
 pub mod optim;
 pub mod probe;
 pub mod protocol;
+pub mod psnn;
