@@ -2,6 +2,7 @@
 //! the ANN baselines), continual-learning metrics, and export of models that `psnn-core` runs.
 #![forbid(unsafe_code)]
 
+pub mod ann;
 pub mod data;
 pub mod learner;
 pub mod optim;

@@ -1,0 +1,103 @@
+//! Hyper-parameters of the ANN baselines and the method names they answer to.
+
+/// The ANN continual-learning methods of the paper's comparison.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// Fine-tuning, no protection against forgetting (lower bound).
+    Naive,
+    /// Elastic weight consolidation (sampled diagonal Fisher, one penalty per earlier task).
+    Ewc,
+    /// Synaptic intelligence (path-integral importance).
+    Si,
+    /// Learning without forgetting (distillation of the old heads on the new task's inputs).
+    Lwf,
+    /// Variational continual learning (mean-field Gaussian over all weights).
+    Vcl,
+    /// Joint multi-task training on all tasks at once (upper bound).
+    Joint,
+}
+
+impl Method {
+    /// All methods in the paper's table order.
+    pub const ALL: [Method; 6] = [
+        Method::Naive,
+        Method::Ewc,
+        Method::Si,
+        Method::Lwf,
+        Method::Vcl,
+        Method::Joint,
+    ];
+
+    /// Command-line / JSON name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Naive => "ann-naive",
+            Method::Ewc => "ann-ewc",
+            Method::Si => "ann-si",
+            Method::Lwf => "ann-lwf",
+            Method::Vcl => "ann-vcl",
+            Method::Joint => "ann-jt",
+        }
+    }
+
+    /// Parse a command-line name (`ann-ewc`, ...).
+    pub fn from_name(name: &str) -> Option<Method> {
+        Method::ALL.into_iter().find(|m| m.name() == name)
+    }
+}
+
+/// Training and strategy hyper-parameters. Defaults: the paper's protocol (batch 20, Adam 1e-3,
+/// 50 epochs, 150 steps) and penalty strengths chosen with `psnn-cli tune-ann` on a validation split
+/// (see `psnn-train/src/ann/README.md`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct AnnConfig {
+    /// Epochs per task (joint training: epochs over the union of the tasks).
+    pub epochs: usize,
+    /// Mini-batch size.
+    pub batch: usize,
+    /// Adam learning rate.
+    pub lr: f32,
+    /// Timesteps of each recording used (the paper: first 150).
+    pub t_steps: usize,
+    /// EWC penalty strength λ in `λ/2 · Σ_k Σ_i F_k,i (θ_i − θ*_k,i)²`.
+    pub ewc_lambda: f32,
+    /// EWC: training samples of a task used to estimate its Fisher (0 = all).
+    pub ewc_fisher_samples: usize,
+    /// SI strength c in `c · Σ_i Ω_i (θ_i − θ*_i)²`.
+    pub si_c: f32,
+    /// SI damping ξ in `Ω += ω / (Δθ² + ξ)`.
+    pub si_xi: f32,
+    /// LwF weight α of the distillation term.
+    pub lwf_alpha: f32,
+    /// LwF distillation temperature.
+    pub lwf_temperature: f32,
+    /// VCL: Monte-Carlo weight samples per training batch.
+    pub vcl_train_samples: usize,
+    /// VCL: Monte-Carlo weight samples averaged at prediction.
+    pub vcl_test_samples: usize,
+    /// VCL: initial log-variance of every posterior weight.
+    pub vcl_logvar_init: f32,
+    /// VCL: variance of the N(0, σ²) prior of the first task and of every new head.
+    pub vcl_prior_var: f32,
+}
+
+impl Default for AnnConfig {
+    fn default() -> Self {
+        Self {
+            epochs: 50,
+            batch: 20,
+            lr: 1e-3,
+            t_steps: crate::data::T_DEFAULT,
+            ewc_lambda: 1000.0,
+            ewc_fisher_samples: 0,
+            si_c: 1.0,
+            si_xi: 0.1,
+            lwf_alpha: 1.0,
+            lwf_temperature: 2.0,
+            vcl_train_samples: 1,
+            vcl_test_samples: 10,
+            vcl_logvar_init: -6.0,
+            vcl_prior_var: 1.0,
+        }
+    }
+}

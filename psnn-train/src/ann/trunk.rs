@@ -1,0 +1,348 @@
+//! The ANN trunk of the paper's baselines: FC(156→128, ReLU) feeding an LSTM(128→128) unrolled over
+//! the spike window; the readout is the LSTM's last hidden state (the task heads live in `head.rs`).
+//!
+//! Weights are one flat buffer (see [`TrunkShape`]) so that the CL strategies (EWC, SI, VCL) treat the
+//! trunk as a vector. Speed: the FC layer is event-driven (an active input adds its weight row; dW1 is
+//! a sparse outer product), the LSTM's input projection for all timesteps is one product, the
+//! recurrent step is one `B × H · H × 4H` product per step, and all buffers are reused across batches.
+//! Activations are stored time-major (row `t·B + b`) so every per-step block is contiguous.
+
+use super::gemm::{gemm, gemm_par_rows, Op};
+use crate::data::SpikeTrain;
+use rand::{Rng, RngExt};
+
+/// Fixed number of row blocks for the big products (independent of the thread count: determinism).
+const PIECES: usize = 2;
+
+/// Sizes of the trunk. Flat layout: `W1[n_in][n_fc]`, `b1[n_fc]`, `Wx[n_fc][4H]`, `Wh[H][4H]`, `b[4H]`
+/// with gates ordered input, forget, cell, output (input-major rows, like the core's weight layout).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TrunkShape {
+    /// Input channels (156).
+    pub n_in: usize,
+    /// FC width (128).
+    pub n_fc: usize,
+    /// LSTM hidden size H (128).
+    pub n_hid: usize,
+}
+
+impl TrunkShape {
+    /// The paper's network: 156 → 128 → LSTM 128.
+    pub const PAPER: TrunkShape = TrunkShape {
+        n_in: 156,
+        n_fc: 128,
+        n_hid: 128,
+    };
+
+    /// Number of trunk parameters (the paper's #Params for a point-estimate ANN).
+    pub fn len(&self) -> usize {
+        self.o_end()
+    }
+
+    /// Never empty for a real shape; present for clippy's `len_without_is_empty`.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    fn g(&self) -> usize {
+        4 * self.n_hid
+    }
+    fn o_b1(&self) -> usize {
+        self.n_in * self.n_fc
+    }
+    fn o_wx(&self) -> usize {
+        self.o_b1() + self.n_fc
+    }
+    fn o_wh(&self) -> usize {
+        self.o_wx() + self.n_fc * self.g()
+    }
+    fn o_b(&self) -> usize {
+        self.o_wh() + self.n_hid * self.g()
+    }
+    fn o_end(&self) -> usize {
+        self.o_b() + self.g()
+    }
+
+    /// PyTorch-style initialisation: FC `U(±1/√n_in)`, LSTM `U(±1/√H)` (one bias vector per gate).
+    pub fn init(&self, rng: &mut impl Rng) -> Vec<f32> {
+        let mut w = vec![0.0f32; self.len()];
+        let a = 1.0 / (self.n_in as f32).sqrt();
+        for x in &mut w[..self.o_wx()] {
+            *x = rng.random_range(-a..a);
+        }
+        let a = 1.0 / (self.n_hid as f32).sqrt();
+        for x in &mut w[self.o_wx()..] {
+            *x = rng.random_range(-a..a);
+        }
+        w
+    }
+}
+
+#[inline]
+fn sigmoid(x: f32) -> f32 {
+    1.0 / (1.0 + (-x).exp())
+}
+
+/// Forward activations and backward scratch for one batch; reused across batches.
+#[derive(Clone, Debug, Default)]
+pub struct TrunkCache {
+    b: usize,
+    t: usize,
+    /// Active inputs of row `t·B + b`: `idx[off[r]..off[r+1]]`.
+    off: Vec<u32>,
+    idx: Vec<u16>,
+    /// FC output after ReLU `[T·B][n_fc]`.
+    h1: Vec<f32>,
+    /// Gate activations (after σ / tanh) `[T·B][4H]`.
+    gates: Vec<f32>,
+    /// Cell states `[(T+1)·B][H]` (block 0 = zeros).
+    c: Vec<f32>,
+    /// tanh of the cell states `[T·B][H]`.
+    tc: Vec<f32>,
+    /// Hidden states `[(T+1)·B][H]` (block 0 = zeros).
+    h: Vec<f32>,
+    dz: Vec<f32>,
+    dh1: Vec<f32>,
+    dh: Vec<f32>,
+    dc: Vec<f32>,
+}
+
+fn resize(v: &mut Vec<f32>, n: usize) {
+    v.resize(n, 0.0);
+}
+
+impl TrunkCache {
+    /// Batch size of the last forward pass.
+    pub fn batch(&self) -> usize {
+        self.b
+    }
+
+    /// The last hidden state `[B][H]` of the last forward pass (the readout).
+    pub fn last_hidden(&self, s: &TrunkShape) -> &[f32] {
+        let bh = self.b * s.n_hid;
+        &self.h[self.t * bh..(self.t + 1) * bh]
+    }
+
+    /// Run the trunk on `inputs` over their first `t_steps` steps (missing steps count as silent).
+    /// Returns the readout `[B][H]`.
+    pub fn forward(
+        &mut self,
+        s: &TrunkShape,
+        w: &[f32],
+        inputs: &[&SpikeTrain],
+        t_steps: usize,
+    ) -> &[f32] {
+        assert_eq!(w.len(), s.len(), "trunk weight buffer has the wrong length");
+        let (b, t, f, hd, g) = (inputs.len(), t_steps, s.n_fc, s.n_hid, s.g());
+        self.b = b;
+        self.t = t;
+        let rows = t * b;
+        self.off.clear();
+        self.idx.clear();
+        self.off.push(0);
+        for step in 0..t {
+            for x in inputs {
+                if step < x.n_steps() {
+                    self.idx.extend_from_slice(x.active(step));
+                }
+                self.off.push(self.idx.len() as u32);
+            }
+        }
+        resize(&mut self.h1, rows * f);
+        resize(&mut self.gates, rows * g);
+        resize(&mut self.c, (t + 1) * b * hd);
+        resize(&mut self.tc, rows * hd);
+        resize(&mut self.h, (t + 1) * b * hd);
+
+        // FC, event-driven: each active input adds its weight row.
+        let (w1, b1) = (&w[..s.o_b1()], &w[s.o_b1()..s.o_wx()]);
+        for r in 0..rows {
+            let a = &mut self.h1[r * f..(r + 1) * f];
+            a.copy_from_slice(b1);
+            for &j in &self.idx[self.off[r] as usize..self.off[r + 1] as usize] {
+                let row = &w1[j as usize * f..(j as usize + 1) * f];
+                for (x, &y) in a.iter_mut().zip(row) {
+                    *x += y;
+                }
+            }
+            for x in a.iter_mut() {
+                *x = x.max(0.0);
+            }
+        }
+        // Input projection of all timesteps at once.
+        let (wx, wh, bias) = (
+            &w[s.o_wx()..s.o_wh()],
+            &w[s.o_wh()..s.o_b()],
+            &w[s.o_b()..s.o_end()],
+        );
+        gemm_par_rows(PIECES, rows, g, f, 1.0, &self.h1, wx, Op::N, 0.0, &mut self.gates);
+        self.c[..b * hd].fill(0.0);
+        self.h[..b * hd].fill(0.0);
+        let bh = b * hd;
+        for step in 0..t {
+            let z = &mut self.gates[step * b * g..(step + 1) * b * g];
+            let (h_prev, h_next) = self.h[step * bh..(step + 2) * bh].split_at_mut(bh);
+            gemm(b, g, hd, 1.0, h_prev, Op::N, wh, Op::N, 1.0, z);
+            let (c_prev, c_next) = self.c[step * bh..(step + 2) * bh].split_at_mut(bh);
+            let tc = &mut self.tc[step * bh..(step + 1) * bh];
+            for i in 0..b {
+                let zi = &mut z[i * g..(i + 1) * g];
+                for (x, &bb) in zi.iter_mut().zip(bias) {
+                    *x += bb;
+                }
+                let (zio, zgo) = zi.split_at_mut(2 * hd);
+                for x in zio.iter_mut() {
+                    *x = sigmoid(*x);
+                }
+                let (zg, zo) = zgo.split_at_mut(hd);
+                for x in zg.iter_mut() {
+                    *x = x.tanh();
+                }
+                for x in zo.iter_mut() {
+                    *x = sigmoid(*x);
+                }
+                let (zi_, zf) = zio.split_at(hd);
+                for k in 0..hd {
+                    let c = zf[k] * c_prev[i * hd + k] + zi_[k] * zg[k];
+                    let th = c.tanh();
+                    c_next[i * hd + k] = c;
+                    tc[i * hd + k] = th;
+                    h_next[i * hd + k] = zo[k] * th;
+                }
+            }
+        }
+        self.last_hidden(s)
+    }
+
+    /// Backpropagate `d_last` (`∂L/∂readout`, `[B][H]`) through time; **adds** `∂L/∂w` into `grad`.
+    pub fn backward(&mut self, s: &TrunkShape, w: &[f32], d_last: &[f32], grad: &mut [f32]) {
+        assert_eq!(grad.len(), s.len(), "trunk gradient buffer has the wrong length");
+        let (b, t, f, hd, g) = (self.b, self.t, s.n_fc, s.n_hid, s.g());
+        let rows = t * b;
+        let bh = b * hd;
+        resize(&mut self.dz, rows * g);
+        resize(&mut self.dh1, rows * f);
+        resize(&mut self.dh, bh);
+        resize(&mut self.dc, bh);
+        self.dh.copy_from_slice(&d_last[..bh]);
+        self.dc.fill(0.0);
+        let (wx, wh) = (&w[s.o_wx()..s.o_wh()], &w[s.o_wh()..s.o_b()]);
+        for step in (0..t).rev() {
+            let gt = &self.gates[step * b * g..(step + 1) * b * g];
+            let dz = &mut self.dz[step * b * g..(step + 1) * b * g];
+            let c_prev = &self.c[step * bh..(step + 1) * bh];
+            let tc = &self.tc[step * bh..(step + 1) * bh];
+            for i in 0..b {
+                let gi = &gt[i * g..(i + 1) * g];
+                let dzi = &mut dz[i * g..(i + 1) * g];
+                for k in 0..hd {
+                    let (ig, fg, cg, og) = (gi[k], gi[hd + k], gi[2 * hd + k], gi[3 * hd + k]);
+                    let th = tc[i * hd + k];
+                    let dh = self.dh[i * hd + k];
+                    let dc = self.dc[i * hd + k] + dh * og * (1.0 - th * th);
+                    dzi[k] = dc * cg * ig * (1.0 - ig);
+                    dzi[hd + k] = dc * c_prev[i * hd + k] * fg * (1.0 - fg);
+                    dzi[2 * hd + k] = dc * ig * (1.0 - cg * cg);
+                    dzi[3 * hd + k] = dh * th * og * (1.0 - og);
+                    self.dc[i * hd + k] = dc * fg;
+                }
+            }
+            if step > 0 {
+                gemm(b, hd, g, 1.0, dz, Op::N, wh, Op::T, 0.0, &mut self.dh);
+            }
+        }
+        let (g_head, g_rest) = grad.split_at_mut(s.o_wx());
+        let (gw1, gb1) = g_head.split_at_mut(s.o_b1());
+        let (gwx, g_rest) = g_rest.split_at_mut(f * g);
+        let (gwh, gb) = g_rest.split_at_mut(hd * g);
+        // Recurrent and input weights: one product each over all steps.
+        gemm(hd, g, rows, 1.0, &self.h[..rows * hd], Op::T, &self.dz, Op::N, 1.0, gwh);
+        gemm(f, g, rows, 1.0, &self.h1, Op::T, &self.dz, Op::N, 1.0, gwx);
+        for r in 0..rows {
+            for (x, &y) in gb.iter_mut().zip(&self.dz[r * g..(r + 1) * g]) {
+                *x += y;
+            }
+        }
+        gemm_par_rows(PIECES, rows, f, g, 1.0, &self.dz, wx, Op::T, 0.0, &mut self.dh1);
+        // Through the ReLU and the event-driven FC: sparse outer product.
+        for r in 0..rows {
+            let d = &mut self.dh1[r * f..(r + 1) * f];
+            for (x, &y) in d.iter_mut().zip(&self.h1[r * f..(r + 1) * f]) {
+                if y <= 0.0 {
+                    *x = 0.0;
+                }
+            }
+            for (x, &y) in gb1.iter_mut().zip(d.iter()) {
+                *x += y;
+            }
+            for &j in &self.idx[self.off[r] as usize..self.off[r + 1] as usize] {
+                let row = &mut gw1[j as usize * f..(j as usize + 1) * f];
+                for (x, &y) in row.iter_mut().zip(d.iter()) {
+                    *x += y;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::rngs::Xoshiro256PlusPlus;
+    use rand::SeedableRng;
+
+    pub(crate) fn toy_inputs(rng: &mut impl Rng, n: usize, t: usize, c: usize) -> Vec<SpikeTrain> {
+        (0..n)
+            .map(|_| {
+                let dense: Vec<u8> = (0..t * c).map(|_| (rng.random::<f32>() < 0.3) as u8).collect();
+                SpikeTrain::from_dense(t, c, &dense)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn paper_trunk_has_the_papers_parameter_count() {
+        // 156·128 + 128 + 4·(128·128 + 128·128 + 128) = 151 680 ≈ 0.152 M.
+        assert_eq!(TrunkShape::PAPER.len(), 151_680);
+    }
+
+    #[test]
+    fn trunk_gradient_matches_finite_differences() {
+        let s = TrunkShape {
+            n_in: 6,
+            n_fc: 5,
+            n_hid: 4,
+        };
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+        let mut w = s.init(&mut rng);
+        for x in &mut w {
+            *x *= 2.0; // larger weights: gates away from the linear regime
+        }
+        let xs = toy_inputs(&mut rng, 3, 7, s.n_in);
+        let refs: Vec<&SpikeTrain> = xs.iter().collect();
+        // Loss = Σ r ⊙ readout with a fixed random r.
+        let r: Vec<f32> = (0..3 * s.n_hid).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let loss = |w: &[f32]| -> f64 {
+            let mut c = TrunkCache::default();
+            let h = c.forward(&s, w, &refs, 7);
+            h.iter().zip(&r).map(|(&a, &b)| a as f64 * b as f64).sum()
+        };
+        let mut cache = TrunkCache::default();
+        cache.forward(&s, &w, &refs, 7);
+        let mut grad = vec![0.0; s.len()];
+        cache.backward(&s, &w, &r, &mut grad);
+        let mut worst = 0.0f64;
+        for i in 0..s.len() {
+            let e = 2e-3f32;
+            let mut wp = w.clone();
+            wp[i] += e;
+            let mut wm = w.clone();
+            wm[i] -= e;
+            let fd = (loss(&wp) - loss(&wm)) / (2.0 * e as f64);
+            let err = (fd - grad[i] as f64).abs() / (fd.abs() + grad[i].abs() as f64 + 1e-3);
+            if err > 1e-2 { eprintln!("i={i} fd={fd} an={}", grad[i]); }
+            worst = worst.max(err);
+        }
+        assert!(worst < 2e-2, "worst relative error {worst}");
+    }
+}
