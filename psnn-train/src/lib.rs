@@ -6,3 +6,4 @@ pub mod ann;
 pub mod data;
 pub mod learner;
 pub mod optim;
+pub mod probe;
