@@ -83,6 +83,13 @@ fn sigmoid(x: f32) -> f32 {
     1.0 / (1.0 + (-x).exp())
 }
 
+/// `tanh` through one `exp` (libm's `tanhf` goes through `expm1f` and is ~3× slower); absolute
+/// error ≲ 1e-7, saturates cleanly to ±1.
+#[inline]
+pub(crate) fn fast_tanh(x: f32) -> f32 {
+    1.0 - 2.0 / ((2.0 * x).exp() + 1.0)
+}
+
 /// Forward activations and backward scratch for one batch; reused across batches.
 #[derive(Clone, Debug, Default)]
 pub struct TrunkCache {
@@ -196,7 +203,7 @@ impl TrunkCache {
                 }
                 let (zg, zo) = zgo.split_at_mut(hd);
                 for x in zg.iter_mut() {
-                    *x = x.tanh();
+                    *x = fast_tanh(*x);
                 }
                 for x in zo.iter_mut() {
                     *x = sigmoid(*x);
@@ -204,7 +211,7 @@ impl TrunkCache {
                 let (zi_, zf) = zio.split_at(hd);
                 for k in 0..hd {
                     let c = zf[k] * c_prev[i * hd + k] + zi_[k] * zg[k];
-                    let th = c.tanh();
+                    let th = fast_tanh(c);
                     c_next[i * hd + k] = c;
                     tc[i * hd + k] = th;
                     h_next[i * hd + k] = zo[k] * th;
@@ -255,15 +262,25 @@ impl TrunkCache {
         let (gw1, gb1) = g_head.split_at_mut(s.o_b1());
         let (gwx, g_rest) = g_rest.split_at_mut(f * g);
         let (gwh, gb) = g_rest.split_at_mut(hd * g);
-        // Recurrent and input weights: one product each over all steps.
-        gemm(hd, g, rows, 1.0, &self.h[..rows * hd], Op::T, &self.dz, Op::N, 1.0, gwh);
-        gemm(f, g, rows, 1.0, &self.h1, Op::T, &self.dz, Op::N, 1.0, gwx);
+        // Recurrent and input weights: one product each over all steps, and the gradient into the
+        // FC output; three independent products run side by side (each computed identically
+        // whatever the thread count).
+        let (h_all, h1, dz) = (&self.h[..rows * hd], &self.h1, &self.dz);
+        let dh1 = &mut self.dh1;
+        rayon::join(
+            || gemm(hd, g, rows, 1.0, h_all, Op::T, dz, Op::N, 1.0, gwh),
+            || {
+                rayon::join(
+                    || gemm(f, g, rows, 1.0, h1, Op::T, dz, Op::N, 1.0, gwx),
+                    || gemm(rows, f, g, 1.0, dz, Op::N, wx, Op::T, 0.0, dh1),
+                )
+            },
+        );
         for r in 0..rows {
             for (x, &y) in gb.iter_mut().zip(&self.dz[r * g..(r + 1) * g]) {
                 *x += y;
             }
         }
-        gemm_par_rows(PIECES, rows, f, g, 1.0, &self.dz, wx, Op::T, 0.0, &mut self.dh1);
         // Through the ReLU and the event-driven FC: sparse outer product.
         for r in 0..rows {
             let d = &mut self.dh1[r * f..(r + 1) * f];

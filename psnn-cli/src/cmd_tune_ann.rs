@@ -1,0 +1,194 @@
+//! `psnn-cli tune-ann`: a small grid search of the ANN baselines' penalty strengths (EWC λ, SI c,
+//! LwF α, VCL initial log-variance) on a validation split carved from the training data — the test
+//! split is never touched. Each setting runs the task-incremental protocol (Container → Object →
+//! Slip) with reduced epochs and is scored by ACC (mean final accuracy) and BWT (Eq. 9).
+
+use clap::Args;
+use psnn_train::ann::{AnnConfig, AnnLearner, Method};
+use psnn_train::data::synthetic::{generate, SyntheticConfig};
+use psnn_train::data::Benchmark;
+use psnn_train::learner::ContinualLearner;
+use std::time::Instant;
+
+/// Arguments of `tune-ann`.
+#[derive(Args, Debug)]
+pub struct TuneAnnArgs {
+    /// Methods to tune (comma-separated): ann-naive, ann-ewc, ann-si, ann-lwf, ann-vcl, ann-jt.
+    #[arg(long, default_value = "ann-ewc,ann-si,ann-lwf")]
+    methods: String,
+    /// Values of the method's strength to try (comma-separated); default: a per-method grid.
+    #[arg(long)]
+    values: Option<String>,
+    /// Epochs per task (reduced from the paper's 50 to keep the search to minutes).
+    #[arg(long, default_value_t = 10)]
+    epochs: usize,
+    /// Seed of the synthetic benchmark.
+    #[arg(long, default_value_t = 0)]
+    data_seed: u64,
+    /// Samples per class (default: Table I sizes).
+    #[arg(long)]
+    per_class: Option<usize>,
+    /// Fraction of each task's training split held out for validation.
+    #[arg(long, default_value_t = 0.2)]
+    val_frac: f64,
+    /// Seed of the learners (initialisation, shuffling).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Print the mean training loss of every epoch.
+    #[arg(long)]
+    verbose: bool,
+    /// Write the results as JSON to this file (atomically).
+    #[arg(long)]
+    out: Option<std::path::PathBuf>,
+}
+
+/// The hyper-parameter a method's grid varies, and its default grid.
+fn knob(m: Method) -> (&'static str, Vec<f32>) {
+    match m {
+        Method::Ewc => ("ewc_lambda", vec![1e2, 1e3, 1e4, 1e5]),
+        Method::Si => ("si_c", vec![0.1, 1.0, 10.0, 100.0]),
+        Method::Lwf => ("lwf_alpha", vec![0.3, 1.0, 3.0, 10.0]),
+        Method::Vcl => ("vcl_logvar_init", vec![-6.0, -9.0, -12.0]),
+        Method::Naive | Method::Joint => ("none", vec![0.0]),
+    }
+}
+
+fn set_knob(cfg: &mut AnnConfig, m: Method, v: f32) {
+    match m {
+        Method::Ewc => cfg.ewc_lambda = v,
+        Method::Si => cfg.si_c = v,
+        Method::Lwf => cfg.lwf_alpha = v,
+        Method::Vcl => cfg.vcl_logvar_init = v,
+        Method::Naive | Method::Joint => {}
+    }
+}
+
+/// Result of one protocol run.
+#[derive(Clone, Debug)]
+pub struct RunResult {
+    /// `r[i][j]`: accuracy on task j after learning task i (joint: one row).
+    pub r: Vec<Vec<f64>>,
+    /// Mean final accuracy.
+    pub acc: f64,
+    /// Backward transfer (Eq. 9); 0 for joint training.
+    pub bwt: f64,
+    /// Training wall time (s).
+    pub train_s: f64,
+}
+
+fn accuracy(l: &dyn ContinualLearner, task: usize, bench: &Benchmark) -> f64 {
+    let t = &bench.tasks[task];
+    let pred = l.predict(task, &t.test);
+    let ok = pred.iter().zip(&t.test).filter(|(p, s)| **p == s.label).count();
+    ok as f64 / t.test.len().max(1) as f64
+}
+
+/// Run the task-incremental protocol on `bench` (its `test` sets are the validation carve-outs here).
+pub fn run_protocol(l: &mut dyn ContinualLearner, bench: &Benchmark, verbose: bool) -> RunResult {
+    let n = bench.tasks.len();
+    let mut r = Vec::new();
+    let mut train_s = 0.0;
+    let mut sink = |p: &psnn_train::learner::Progress| {
+        if verbose {
+            eprintln!("  task {} epoch {}/{} loss {:.4}", p.task, p.epoch, p.epochs, p.loss);
+        }
+    };
+    if l.is_joint() {
+        let t0 = Instant::now();
+        l.learn_joint(&bench.tasks, &mut sink);
+        train_s += t0.elapsed().as_secs_f64();
+        r.push((0..n).map(|j| accuracy(l, j, bench)).collect::<Vec<_>>());
+    } else {
+        for (i, task) in bench.tasks.iter().enumerate() {
+            let t0 = Instant::now();
+            l.learn_task(i, task, &mut sink);
+            train_s += t0.elapsed().as_secs_f64();
+            r.push((0..=i).map(|j| accuracy(l, j, bench)).collect::<Vec<_>>());
+        }
+    }
+    let last = r.last().cloned().unwrap_or_default();
+    let acc = last.iter().sum::<f64>() / last.len().max(1) as f64;
+    let bwt = if l.is_joint() || n < 2 {
+        0.0
+    } else {
+        (0..n - 1).map(|j| last[j] - r[j][j]).sum::<f64>() / (n - 1) as f64
+    };
+    RunResult {
+        r,
+        acc,
+        bwt,
+        train_s,
+    }
+}
+
+/// Run the search and print a table (and JSON if asked).
+pub fn run(args: &TuneAnnArgs) -> Result<(), String> {
+    let methods: Vec<Method> = args
+        .methods
+        .split(',')
+        .map(|s| Method::from_name(s.trim()).ok_or_else(|| format!("unknown ANN method `{s}`")))
+        .collect::<Result<_, _>>()?;
+    let values: Option<Vec<f32>> = match &args.values {
+        None => None,
+        Some(v) => Some(
+            v.split(',')
+                .map(|x| x.trim().parse::<f32>().map_err(|e| format!("bad value `{x}`: {e}")))
+                .collect::<Result<_, _>>()?,
+        ),
+    };
+    if !(0.0..1.0).contains(&args.val_frac) || args.val_frac == 0.0 {
+        return Err(format!("--val-frac must be in (0, 1), got {}", args.val_frac));
+    }
+    let full = generate(&SyntheticConfig {
+        seed: args.data_seed,
+        per_class: args.per_class,
+        ..SyntheticConfig::default()
+    });
+    let bench = full.split_validation(args.val_frac, args.seed);
+    println!("data: {}", bench.source);
+    for t in &bench.tasks {
+        println!("  {}: {} train / {} validation", t.name, t.train.len(), t.test.len());
+    }
+    let mut rows = Vec::new();
+    println!("method     knob              value     ACC%    BWT   per-task final%        train s  s/epoch");
+    for &m in &methods {
+        let (name, grid) = knob(m);
+        for &v in values.as_ref().unwrap_or(&grid) {
+            let mut cfg = AnnConfig {
+                epochs: args.epochs,
+                ..AnnConfig::default()
+            };
+            set_knob(&mut cfg, m, v);
+            let mut l = AnnLearner::new(m, &cfg, args.seed);
+            let res = run_protocol(&mut l, &bench, args.verbose);
+            let epochs_run = if m == Method::Joint { args.epochs } else { args.epochs * bench.tasks.len() };
+            let last = res.r.last().cloned().unwrap_or_default();
+            println!(
+                "{:<10} {:<16} {:>8}  {:>6.1}  {:>+5.2}   {:<20}  {:>7.1}  {:>6.2}",
+                m.name(),
+                name,
+                v,
+                100.0 * res.acc,
+                res.bwt,
+                last.iter().map(|a| format!("{:.0}", 100.0 * a)).collect::<Vec<_>>().join("/"),
+                res.train_s,
+                res.train_s / epochs_run as f64
+            );
+            rows.push(serde_json::json!({
+                "method": m.name(), "knob": name, "value": v, "acc": res.acc, "bwt": res.bwt,
+                "r": res.r, "train_s": res.train_s, "epochs_per_task": args.epochs,
+            }));
+        }
+    }
+    if let Some(path) = &args.out {
+        let doc = serde_json::json!({
+            "data": bench.source.to_string(), "val_frac": args.val_frac, "seed": args.seed,
+            "results": rows,
+        });
+        let tmp = path.with_extension("json.tmp");
+        let text = serde_json::to_string_pretty(&doc).map_err(|e| e.to_string())?;
+        std::fs::write(&tmp, text).map_err(|e| format!("writing {}: {e}", tmp.display()))?;
+        std::fs::rename(&tmp, path).map_err(|e| format!("renaming to {}: {e}", path.display()))?;
+    }
+    Ok(())
+}
