@@ -79,7 +79,11 @@ pub struct RunResult {
 fn accuracy(l: &dyn ContinualLearner, task: usize, bench: &Benchmark) -> f64 {
     let t = &bench.tasks[task];
     let pred = l.predict(task, &t.test);
-    let ok = pred.iter().zip(&t.test).filter(|(p, s)| **p == s.label).count();
+    let ok = pred
+        .iter()
+        .zip(&t.test)
+        .filter(|(p, s)| **p == s.label)
+        .count();
     ok as f64 / t.test.len().max(1) as f64
 }
 
@@ -90,7 +94,10 @@ pub fn run_protocol(l: &mut dyn ContinualLearner, bench: &Benchmark, verbose: bo
     let mut train_s = 0.0;
     let mut sink = |p: &psnn_train::learner::Progress| {
         if verbose {
-            eprintln!("  task {} epoch {}/{} loss {:.4}", p.task, p.epoch, p.epochs, p.loss);
+            eprintln!(
+                "  task {} epoch {}/{} loss {:.4}",
+                p.task, p.epoch, p.epochs, p.loss
+            );
         }
     };
     if l.is_joint() {
@@ -132,12 +139,19 @@ pub fn run(args: &TuneAnnArgs) -> Result<(), String> {
         None => None,
         Some(v) => Some(
             v.split(',')
-                .map(|x| x.trim().parse::<f32>().map_err(|e| format!("bad value `{x}`: {e}")))
+                .map(|x| {
+                    x.trim()
+                        .parse::<f32>()
+                        .map_err(|e| format!("bad value `{x}`: {e}"))
+                })
                 .collect::<Result<_, _>>()?,
         ),
     };
     if !(0.0..1.0).contains(&args.val_frac) || args.val_frac == 0.0 {
-        return Err(format!("--val-frac must be in (0, 1), got {}", args.val_frac));
+        return Err(format!(
+            "--val-frac must be in (0, 1), got {}",
+            args.val_frac
+        ));
     }
     let full = generate(&SyntheticConfig {
         seed: args.data_seed,
@@ -147,7 +161,12 @@ pub fn run(args: &TuneAnnArgs) -> Result<(), String> {
     let bench = full.split_validation(args.val_frac, args.seed);
     println!("data: {}", bench.source);
     for t in &bench.tasks {
-        println!("  {}: {} train / {} validation", t.name, t.train.len(), t.test.len());
+        println!(
+            "  {}: {} train / {} validation",
+            t.name,
+            t.train.len(),
+            t.test.len()
+        );
     }
     let mut rows = Vec::new();
     println!("method     knob              value     ACC%    BWT   per-task final%        train s  s/epoch");
@@ -161,7 +180,11 @@ pub fn run(args: &TuneAnnArgs) -> Result<(), String> {
             set_knob(&mut cfg, m, v);
             let mut l = AnnLearner::new(m, &cfg, args.seed);
             let res = run_protocol(&mut l, &bench, args.verbose);
-            let epochs_run = if m == Method::Joint { args.epochs } else { args.epochs * bench.tasks.len() };
+            let epochs_run = if m == Method::Joint {
+                args.epochs
+            } else {
+                args.epochs * bench.tasks.len()
+            };
             let last = res.r.last().cloned().unwrap_or_default();
             println!(
                 "{:<10} {:<16} {:>8}  {:>6.1}  {:>+5.2}   {:<20}  {:>7.1}  {:>6.2}",
@@ -170,7 +193,10 @@ pub fn run(args: &TuneAnnArgs) -> Result<(), String> {
                 v,
                 100.0 * res.acc,
                 res.bwt,
-                last.iter().map(|a| format!("{:.0}", 100.0 * a)).collect::<Vec<_>>().join("/"),
+                last.iter()
+                    .map(|a| format!("{:.0}", 100.0 * a))
+                    .collect::<Vec<_>>()
+                    .join("/"),
                 res.train_s,
                 res.train_s / epochs_run as f64
             );

@@ -7,3 +7,4 @@ pub mod data;
 pub mod learner;
 pub mod optim;
 pub mod probe;
+pub mod report;

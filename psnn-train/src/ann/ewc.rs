@@ -54,12 +54,20 @@ mod tests {
             a[i] += e;
             b[i] -= e;
             let mut s = vec![0.0; 3];
-            let fd = (ewc_penalty(&anchors, 3.0, &a, &mut s) - ewc_penalty(&anchors, 3.0, &b, &mut s))
+            let fd = (ewc_penalty(&anchors, 3.0, &a, &mut s)
+                - ewc_penalty(&anchors, 3.0, &b, &mut s))
                 / (2.0 * e);
-            assert!((fd - g[i]).abs() < 1e-2 * (1.0 + g[i].abs()), "{i}: {fd} vs {}", g[i]);
+            assert!(
+                (fd - g[i]).abs() < 1e-2 * (1.0 + g[i].abs()),
+                "{i}: {fd} vs {}",
+                g[i]
+            );
         }
         // Zero at the single anchor's optimum.
         let mut s = vec![0.0; 3];
-        assert_eq!(ewc_penalty(&anchors[..1], 3.0, &anchors[0].theta, &mut s), 0.0);
+        assert_eq!(
+            ewc_penalty(&anchors[..1], 3.0, &anchors[0].theta, &mut s),
+            0.0
+        );
     }
 }

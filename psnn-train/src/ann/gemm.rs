@@ -95,8 +95,16 @@ mod tests {
             for j in 0..n {
                 let mut s = 0.0f64;
                 for p in 0..k {
-                    let x = if ta == Op::N { a[i * k + p] } else { a[p * m + i] };
-                    let y = if tb == Op::N { b[p * n + j] } else { b[j * k + p] };
+                    let x = if ta == Op::N {
+                        a[i * k + p]
+                    } else {
+                        a[p * m + i]
+                    };
+                    let y = if tb == Op::N {
+                        b[p * n + j]
+                    } else {
+                        b[j * k + p]
+                    };
                     s += x as f64 * y as f64;
                 }
                 c[i * n + j] = s as f32;
@@ -107,7 +115,10 @@ mod tests {
 
     fn pseudo(n: usize, s: u32) -> Vec<f32> {
         (0..n)
-            .map(|i| (((i as u32).wrapping_mul(2654435761).wrapping_add(s) >> 8) % 1000) as f32 / 500.0 - 1.0)
+            .map(|i| {
+                (((i as u32).wrapping_mul(2654435761).wrapping_add(s) >> 8) % 1000) as f32 / 500.0
+                    - 1.0
+            })
             .collect()
     }
 
@@ -124,7 +135,11 @@ mod tests {
                 let r = naive(m, n, k, &a, ta, &b, tb);
                 for i in 0..m * n {
                     let want = 0.5 * r[i] + 2.0 * c0[i];
-                    assert!((c[i] - want).abs() < 1e-4, "{ta:?}{tb:?} {i}: {} vs {want}", c[i]);
+                    assert!(
+                        (c[i] - want).abs() < 1e-4,
+                        "{ta:?}{tb:?} {i}: {} vs {want}",
+                        c[i]
+                    );
                 }
             }
         }

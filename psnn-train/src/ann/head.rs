@@ -30,7 +30,14 @@ pub fn head_forward(w: &[f32], n_hid: usize, h: &[f32], logits: &mut [f32]) {
 }
 
 /// Backward of [`head_forward`] for one row: adds `∂L/∂w` into `gw` and `∂L/∂h` into `dh`.
-pub fn head_backward(w: &[f32], n_hid: usize, h: &[f32], dlogits: &[f32], gw: &mut [f32], dh: &mut [f32]) {
+pub fn head_backward(
+    w: &[f32],
+    n_hid: usize,
+    h: &[f32],
+    dlogits: &[f32],
+    gw: &mut [f32],
+    dh: &mut [f32],
+) {
     let c = dlogits.len();
     for (k, (&hk, dhk)) in h[..n_hid].iter().zip(dh.iter_mut()).enumerate() {
         let row = &w[k * c..(k + 1) * c];
@@ -73,7 +80,13 @@ pub fn cross_entropy(z: &[f32], label: usize, scale: f32, dz: &mut [f32]) -> f32
 
 /// LwF distillation (Hinton's soft targets): `T² · Σ_c −p_old,c(T) · log p_c(T)` with
 /// `p(T) = softmax(z/T)`, scaled by `scale`; **adds** `scale·∂/∂z = scale·T·(p(T) − p_old(T))` into `dz`.
-pub fn distillation(z: &[f32], old_logits: &[f32], temperature: f32, scale: f32, dz: &mut [f32]) -> f32 {
+pub fn distillation(
+    z: &[f32],
+    old_logits: &[f32],
+    temperature: f32,
+    scale: f32,
+    dz: &mut [f32],
+) -> f32 {
     let n = z.len();
     let mut p = vec![0.0f32; n];
     let mut q = vec![0.0f32; n];

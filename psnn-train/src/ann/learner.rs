@@ -125,7 +125,11 @@ impl AnnLearner {
             shape,
             seed,
             rng,
-            trunk: if method == Method::Vcl { Vec::new() } else { trunk },
+            trunk: if method == Method::Vcl {
+                Vec::new()
+            } else {
+                trunk
+            },
             heads: Vec::new(),
             cache: TrunkCache::default(),
             ewc: Vec::new(),
@@ -139,16 +143,42 @@ impl AnnLearner {
         self.method
     }
 
+    /// Trunk weights (VCL: the posterior means), flat as in [`TrunkShape`].
+    pub fn trunk_weights(&self) -> &[f32] {
+        self.vcl
+            .as_ref()
+            .map_or(&self.trunk[..], |v| &v.trunk.mu[..])
+    }
+
+    /// VCL: the trunk posterior's log-variances (`None` for point-estimate methods).
+    pub fn trunk_logvar(&self) -> Option<&[f32]> {
+        self.vcl.as_ref().map(|v| &v.trunk.logvar[..])
+    }
+
+    /// EWC: the stored Fisher diagonals, one per finished task.
+    pub fn ewc_fishers(&self) -> Vec<&[f32]> {
+        self.ewc.iter().map(|a| &a.fisher[..]).collect()
+    }
+
+    /// SI: the accumulated importances Ω (`None` for other methods).
+    pub fn si_importance(&self) -> Option<&[f32]> {
+        self.si.as_ref().map(|s| &s.omega[..])
+    }
+
     fn add_head(&mut self, n_classes: usize) {
         let h = init_head(self.shape.n_hid, n_classes, &mut self.rng);
         match &mut self.vcl {
-            Some(v) => v.heads.push(Gaussian::with_logvar(h, self.cfg.vcl_logvar_init)),
+            Some(v) => v
+                .heads
+                .push(Gaussian::with_logvar(h, self.cfg.vcl_logvar_init)),
             None => self.heads.push(h),
         }
     }
 
     fn n_heads(&self) -> usize {
-        self.vcl.as_ref().map_or(self.heads.len(), |v| v.heads.len())
+        self.vcl
+            .as_ref()
+            .map_or(self.heads.len(), |v| v.heads.len())
     }
 
     fn shuffled(&mut self, n: usize) -> Vec<usize> {
@@ -165,7 +195,9 @@ impl AnnLearner {
         let hd = self.shape.n_hid;
         let mut out = Vec::with_capacity(xs.len());
         for chunk in xs.chunks(PREDICT_CHUNK) {
-            let last = self.cache.forward(&self.shape, &self.trunk, chunk, self.cfg.t_steps);
+            let last = self
+                .cache
+                .forward(&self.shape, &self.trunk, chunk, self.cfg.t_steps);
             for b in 0..chunk.len() {
                 let mut row = Vec::new();
                 for head in &self.heads[..n] {
@@ -296,7 +328,13 @@ impl AnnLearner {
     }
 
     /// VCL training of the current task's head `head` and the trunk.
-    fn train_vcl(&mut self, items: &[Item], head: usize, task: usize, progress: &mut dyn FnMut(&Progress)) {
+    fn train_vcl(
+        &mut self,
+        items: &[Item],
+        head: usize,
+        task: usize,
+        progress: &mut dyn FnMut(&Progress),
+    ) {
         let acfg = AdamConfig {
             lr: self.cfg.lr,
             ..AdamConfig::default()
@@ -348,7 +386,8 @@ impl AnnLearner {
                         &mut g_h,
                     ) / s_count as f32;
                     let sc = 1.0 / s_count as f32;
-                    v.trunk.backprop_sample(&g_t, &eps_t, sc, &mut gmu_t, &mut glv_t);
+                    v.trunk
+                        .backprop_sample(&g_t, &eps_t, sc, &mut gmu_t, &mut glv_t);
                     v.heads[head].backprop_sample(&g_h[head], &eps_h, sc, &mut gmu_h, &mut glv_h);
                 }
                 loss += v.trunk.kl(&v.prior, kl_scale, &mut gmu_t, &mut glv_t);
@@ -408,7 +447,9 @@ impl AnnLearner {
         xs.par_chunks(PREDICT_CHUNK)
             .flat_map_iter(|chunk| {
                 let mut cache = TrunkCache::default();
-                let last = cache.forward(&self.shape, trunk, chunk, self.cfg.t_steps).to_vec();
+                let last = cache
+                    .forward(&self.shape, trunk, chunk, self.cfg.t_steps)
+                    .to_vec();
                 (0..chunk.len())
                     .map(|b| {
                         let mut z = vec![0.0; c];
@@ -539,7 +580,7 @@ impl ContinualLearner for AnnLearner {
             Some(v) => v.heads.iter().map(|h| h.mu.len()).sum(),
             None => self.heads.iter().map(Vec::len).sum(),
         };
-                if self.method == Method::Vcl {
+        if self.method == Method::Vcl {
             2 * n
         } else {
             n

@@ -8,6 +8,8 @@ pub mod gemm;
 pub mod head;
 pub mod learner;
 pub mod si;
+#[cfg(test)]
+mod tests;
 pub mod trunk;
 pub mod vcl;
 
@@ -20,5 +22,6 @@ use crate::learner::ContinualLearner;
 /// The ANN learner for a method name (`ann-naive`, `ann-ewc`, `ann-si`, `ann-lwf`, `ann-vcl`,
 /// `ann-jt`), or `None` for any other name.
 pub fn build_learner(name: &str, cfg: &AnnConfig, seed: u64) -> Option<Box<dyn ContinualLearner>> {
-    Method::from_name(name).map(|m| Box::new(AnnLearner::new(m, cfg, seed)) as Box<dyn ContinualLearner>)
+    Method::from_name(name)
+        .map(|m| Box::new(AnnLearner::new(m, cfg, seed)) as Box<dyn ContinualLearner>)
 }

@@ -44,7 +44,13 @@ impl SynapticIntelligence {
 
     /// End the task at weights `theta`: `Ω += ω / ((θ − θ_start)² + ξ)`, `θ* = θ`.
     pub fn end_task(&mut self, theta: &[f32], xi: f32) {
-        for (((o, &w), &t), &s) in self.omega.iter_mut().zip(&self.path).zip(theta).zip(&self.start) {
+        for (((o, &w), &t), &s) in self
+            .omega
+            .iter_mut()
+            .zip(&self.path)
+            .zip(theta)
+            .zip(&self.start)
+        {
             let d = t - s;
             *o += w / (d * d + xi);
         }
@@ -58,7 +64,12 @@ impl SynapticIntelligence {
             return 0.0;
         }
         let mut total = 0.0f64;
-        for (((g, &w), &o), &t) in grad.iter_mut().zip(theta).zip(&self.omega).zip(&self.theta_star) {
+        for (((g, &w), &o), &t) in grad
+            .iter_mut()
+            .zip(theta)
+            .zip(&self.omega)
+            .zip(&self.theta_star)
+        {
             let d = w - t;
             total += (o * d * d) as f64;
             *g += 2.0 * c * o * d;
@@ -86,7 +97,11 @@ mod tests {
             si.accumulate(&g, &before, &th);
         }
         let drop = 0.5 * a * (1.0 - th[0] * th[0]);
-        assert!((si.path[0] - drop).abs() < 5e-3 * drop, "{} vs {drop}", si.path[0]);
+        assert!(
+            (si.path[0] - drop).abs() < 5e-3 * drop,
+            "{} vs {drop}",
+            si.path[0]
+        );
         si.end_task(&th, 0.1);
         let d = th[0] - 1.0;
         assert!((si.omega[0] - si.path[0] / (d * d + 0.1)).abs() < 1e-6);
@@ -108,7 +123,11 @@ mod tests {
             b[i] -= e;
             let mut s = vec![0.0; 3];
             let fd = (si.penalty(0.8, &a, &mut s) - si.penalty(0.8, &b, &mut s)) / (2.0 * e);
-            assert!((fd - g[i]).abs() < 1e-2 * (1.0 + g[i].abs()), "{i}: {fd} vs {}", g[i]);
+            assert!(
+                (fd - g[i]).abs() < 1e-2 * (1.0 + g[i].abs()),
+                "{i}: {fd} vs {}",
+                g[i]
+            );
         }
     }
 }

@@ -182,7 +182,18 @@ impl TrunkCache {
             &w[s.o_wh()..s.o_b()],
             &w[s.o_b()..s.o_end()],
         );
-        gemm_par_rows(PIECES, rows, g, f, 1.0, &self.h1, wx, Op::N, 0.0, &mut self.gates);
+        gemm_par_rows(
+            PIECES,
+            rows,
+            g,
+            f,
+            1.0,
+            &self.h1,
+            wx,
+            Op::N,
+            0.0,
+            &mut self.gates,
+        );
         self.c[..b * hd].fill(0.0);
         self.h[..b * hd].fill(0.0);
         let bh = b * hd;
@@ -223,7 +234,11 @@ impl TrunkCache {
 
     /// Backpropagate `d_last` (`∂L/∂readout`, `[B][H]`) through time; **adds** `∂L/∂w` into `grad`.
     pub fn backward(&mut self, s: &TrunkShape, w: &[f32], d_last: &[f32], grad: &mut [f32]) {
-        assert_eq!(grad.len(), s.len(), "trunk gradient buffer has the wrong length");
+        assert_eq!(
+            grad.len(),
+            s.len(),
+            "trunk gradient buffer has the wrong length"
+        );
         let (b, t, f, hd, g) = (self.b, self.t, s.n_fc, s.n_hid, s.g());
         let rows = t * b;
         let bh = b * hd;
@@ -311,7 +326,9 @@ mod tests {
     pub(crate) fn toy_inputs(rng: &mut impl Rng, n: usize, t: usize, c: usize) -> Vec<SpikeTrain> {
         (0..n)
             .map(|_| {
-                let dense: Vec<u8> = (0..t * c).map(|_| (rng.random::<f32>() < 0.3) as u8).collect();
+                let dense: Vec<u8> = (0..t * c)
+                    .map(|_| (rng.random::<f32>() < 0.3) as u8)
+                    .collect();
                 SpikeTrain::from_dense(t, c, &dense)
             })
             .collect()
@@ -338,7 +355,9 @@ mod tests {
         let xs = toy_inputs(&mut rng, 3, 7, s.n_in);
         let refs: Vec<&SpikeTrain> = xs.iter().collect();
         // Loss = Σ r ⊙ readout with a fixed random r.
-        let r: Vec<f32> = (0..3 * s.n_hid).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let r: Vec<f32> = (0..3 * s.n_hid)
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect();
         let loss = |w: &[f32]| -> f64 {
             let mut c = TrunkCache::default();
             let h = c.forward(&s, w, &refs, 7);
@@ -348,6 +367,8 @@ mod tests {
         cache.forward(&s, &w, &refs, 7);
         let mut grad = vec![0.0; s.len()];
         cache.backward(&s, &w, &r, &mut grad);
+        let floor = 1e-2 * grad.iter().fold(0.0f32, |a, &b| a.max(b.abs())) as f64;
+        assert!(floor > 1e-4, "degenerate test: gradients vanish");
         let mut worst = 0.0f64;
         for i in 0..s.len() {
             let e = 2e-3f32;
@@ -356,8 +377,12 @@ mod tests {
             let mut wm = w.clone();
             wm[i] -= e;
             let fd = (loss(&wp) - loss(&wm)) / (2.0 * e as f64);
-            let err = (fd - grad[i] as f64).abs() / (fd.abs() + grad[i].abs() as f64 + 1e-3);
-            if err > 1e-2 { eprintln!("i={i} fd={fd} an={}", grad[i]); }
+            // f32 forward: relative error with a floor of 1 % of the largest gradient, below
+            // which central differences are dominated by rounding.
+            let err = (fd - grad[i] as f64).abs() / (fd.abs() + grad[i].abs() as f64 + floor);
+            if err > 1e-2 {
+                eprintln!("i={i} fd={fd} an={}", grad[i]);
+            }
             worst = worst.max(err);
         }
         assert!(worst < 2e-2, "worst relative error {worst}");

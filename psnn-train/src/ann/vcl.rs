@@ -45,7 +45,14 @@ impl Gaussian {
     }
 
     /// Chain `∂L/∂w` of a sample drawn with `eps` into `∂L/∂μ` and `∂L/∂ℓ` (scaled, added).
-    pub fn backprop_sample(&self, gw: &[f32], eps: &[f32], scale: f32, gmu: &mut [f32], glv: &mut [f32]) {
+    pub fn backprop_sample(
+        &self,
+        gw: &[f32],
+        eps: &[f32],
+        scale: f32,
+        gmu: &mut [f32],
+        glv: &mut [f32],
+    ) {
         for i in 0..self.mu.len() {
             let g = gw[i] * scale;
             gmu[i] += g;
@@ -89,7 +96,10 @@ mod tests {
                 }
                 let fd = (f(&a) - f(&b)) / (2.0 * e as f64);
                 let an = if which == 0 { gmu[i] } else { glv[i] } as f64;
-                assert!((fd - an).abs() < 2e-3 * (1.0 + an.abs()), "{which} {i}: fd {fd} vs {an}");
+                assert!(
+                    (fd - an).abs() < 2e-3 * (1.0 + an.abs()),
+                    "{which} {i}: fd {fd} vs {an}"
+                );
             }
         }
     }
@@ -135,7 +145,10 @@ mod tests {
         let loss = |q: &Gaussian| {
             let mut w = Vec::new();
             q.sample_with(&eps, &mut w);
-            w.iter().zip(&c).map(|(&x, &k)| (k * x * x) as f64).sum::<f64>()
+            w.iter()
+                .zip(&c)
+                .map(|(&x, &k)| (k * x * x) as f64)
+                .sum::<f64>()
         };
         let gw: Vec<f32> = w.iter().zip(&c).map(|(&x, &k)| 2.0 * k * x).collect();
         let (mut gm, mut gl) = (vec![0.0; 3], vec![0.0; 3]);

@@ -1,0 +1,3 @@
+//! Reports of benchmark results (figures).
+
+pub mod figure;
