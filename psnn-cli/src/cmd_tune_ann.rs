@@ -34,6 +34,9 @@ pub struct TuneAnnArgs {
     /// Seed of the learners (initialisation, shuffling).
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Override settings for every run (`--set lr=3e-3 --set forget_bias=1`).
+    #[arg(long = "set")]
+    set: Vec<String>,
     /// Print the mean training loss of every epoch.
     #[arg(long)]
     verbose: bool,
@@ -169,7 +172,7 @@ pub fn run(args: &TuneAnnArgs) -> Result<(), String> {
         );
     }
     let mut rows = Vec::new();
-    println!("method     knob              value     ACC%    BWT   per-task final%        train s  s/epoch");
+    println!("method     knob              value     ACC%    BWT   final% per task    just-learnt%     train s  s/epoch");
     for &m in &methods {
         let (name, grid) = knob(m);
         for &v in values.as_ref().unwrap_or(&grid) {
@@ -177,6 +180,12 @@ pub fn run(args: &TuneAnnArgs) -> Result<(), String> {
                 epochs: args.epochs,
                 ..AnnConfig::default()
             };
+            for kv in &args.set {
+                let (k, v) = kv
+                    .split_once('=')
+                    .ok_or_else(|| format!("--set expects key=value, got `{kv}`"))?;
+                cfg.set(k.trim(), v.trim())?;
+            }
             set_knob(&mut cfg, m, v);
             let mut l = AnnLearner::new(m, &cfg, args.seed);
             let res = run_protocol(&mut l, &bench, args.verbose);
@@ -187,7 +196,7 @@ pub fn run(args: &TuneAnnArgs) -> Result<(), String> {
             };
             let last = res.r.last().cloned().unwrap_or_default();
             println!(
-                "{:<10} {:<16} {:>8}  {:>6.1}  {:>+5.2}   {:<20}  {:>7.1}  {:>6.2}",
+                "{:<10} {:<16} {:>8}  {:>6.1}  {:>+5.2}   {:<16} {:<16} {:>7.1}  {:>6.2}",
                 m.name(),
                 name,
                 v,
@@ -195,6 +204,10 @@ pub fn run(args: &TuneAnnArgs) -> Result<(), String> {
                 res.bwt,
                 last.iter()
                     .map(|a| format!("{:.0}", 100.0 * a))
+                    .collect::<Vec<_>>()
+                    .join("/"),
+                (0..res.r.len())
+                    .map(|i| format!("{:.0}", 100.0 * res.r[i][i.min(res.r[i].len() - 1)]))
                     .collect::<Vec<_>>()
                     .join("/"),
                 res.train_s,

@@ -59,6 +59,10 @@ pub struct AnnConfig {
     pub lr: f32,
     /// Timesteps of each recording used (the paper: first 150).
     pub t_steps: usize,
+    /// Constant added to the LSTM forget-gate biases at initialisation (0 = PyTorch's init).
+    pub forget_bias: f32,
+    /// ReLU after the FC layer (`false`: the FC layer is linear).
+    pub fc_relu: bool,
     /// EWC penalty strength λ in `λ/2 · Σ_k Σ_i F_k,i (θ_i − θ*_k,i)²`.
     pub ewc_lambda: f32,
     /// EWC: training samples of a task used to estimate its Fisher (0 = all).
@@ -88,6 +92,8 @@ impl Default for AnnConfig {
             batch: 20,
             lr: 1e-3,
             t_steps: crate::data::T_DEFAULT,
+            forget_bias: 0.0,
+            fc_relu: true,
             ewc_lambda: 1000.0,
             ewc_fisher_samples: 0,
             si_c: 1.0,
@@ -99,5 +105,36 @@ impl Default for AnnConfig {
             vcl_logvar_init: -6.0,
             vcl_prior_var: 1.0,
         }
+    }
+}
+
+impl AnnConfig {
+    /// Set one field from its name and a textual value (`lr=3e-3`, `fc_relu=false`): the
+    /// command line's `--set`.
+    pub fn set(&mut self, key: &str, value: &str) -> Result<(), String> {
+        fn num<T: std::str::FromStr>(k: &str, v: &str) -> Result<T, String> {
+            v.parse::<T>()
+                .map_err(|_| format!("bad value `{v}` for `{k}`"))
+        }
+        match key {
+            "epochs" => self.epochs = num(key, value)?,
+            "batch" => self.batch = num(key, value)?,
+            "lr" => self.lr = num(key, value)?,
+            "t_steps" => self.t_steps = num(key, value)?,
+            "forget_bias" => self.forget_bias = num(key, value)?,
+            "fc_relu" => self.fc_relu = num(key, value)?,
+            "ewc_lambda" => self.ewc_lambda = num(key, value)?,
+            "ewc_fisher_samples" => self.ewc_fisher_samples = num(key, value)?,
+            "si_c" => self.si_c = num(key, value)?,
+            "si_xi" => self.si_xi = num(key, value)?,
+            "lwf_alpha" => self.lwf_alpha = num(key, value)?,
+            "lwf_temperature" => self.lwf_temperature = num(key, value)?,
+            "vcl_train_samples" => self.vcl_train_samples = num(key, value)?,
+            "vcl_test_samples" => self.vcl_test_samples = num(key, value)?,
+            "vcl_logvar_init" => self.vcl_logvar_init = num(key, value)?,
+            "vcl_prior_var" => self.vcl_prior_var = num(key, value)?,
+            _ => return Err(format!("unknown ANN setting `{key}`")),
+        }
+        Ok(())
     }
 }

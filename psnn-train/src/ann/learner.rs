@@ -38,12 +38,15 @@ fn batch_loss(
     heads: &[Vec<f32>],
     items: &[Item],
     lwf: Option<(f32, f32, usize)>,
+    relu: bool,
     g_trunk: &mut [f32],
     g_heads: &mut [Vec<f32>],
 ) -> f32 {
     let xs: Vec<&SpikeTrain> = items.iter().map(|it| it.x).collect();
     let hd = shape.n_hid;
-    let last = cache.forward(shape, trunk, &xs, t_steps).to_vec();
+    let last = cache
+        .forward_with(shape, trunk, &xs, t_steps, relu)
+        .to_vec();
     let mut d_last = vec![0.0f32; last.len()];
     let scale = 1.0 / items.len() as f32;
     let mut loss = 0.0f32;
@@ -110,7 +113,7 @@ impl AnnLearner {
     /// A fresh learner with a given trunk shape (tests use small ones).
     pub fn with_shape(method: Method, cfg: &AnnConfig, shape: TrunkShape, seed: u64) -> Self {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
-        let trunk = shape.init(&mut rng);
+        let trunk = shape.init_with(&mut rng, cfg.forget_bias);
         let vcl = (method == Method::Vcl).then(|| {
             let n = shape.len();
             VclState {
@@ -195,9 +198,13 @@ impl AnnLearner {
         let hd = self.shape.n_hid;
         let mut out = Vec::with_capacity(xs.len());
         for chunk in xs.chunks(PREDICT_CHUNK) {
-            let last = self
-                .cache
-                .forward(&self.shape, &self.trunk, chunk, self.cfg.t_steps);
+            let last = self.cache.forward_with(
+                &self.shape,
+                &self.trunk,
+                chunk,
+                self.cfg.t_steps,
+                self.cfg.fc_relu,
+            );
             for b in 0..chunk.len() {
                 let mut row = Vec::new();
                 for head in &self.heads[..n] {
@@ -252,6 +259,7 @@ impl AnnLearner {
                     &self.heads,
                     &batch,
                     lwf,
+                    self.cfg.fc_relu,
                     &mut g_trunk,
                     &mut g_heads,
                 );
@@ -297,7 +305,13 @@ impl AnnLearner {
         for s in &samples[..n] {
             let last = self
                 .cache
-                .forward(&self.shape, &self.trunk, &[&s.spikes], self.cfg.t_steps)
+                .forward_with(
+                    &self.shape,
+                    &self.trunk,
+                    &[&s.spikes],
+                    self.cfg.t_steps,
+                    self.cfg.fc_relu,
+                )
                 .to_vec();
             head_forward(&self.heads[head], hd, &last, &mut z);
             softmax(&z, 1.0, &mut p);
@@ -382,6 +396,7 @@ impl AnnLearner {
                         &heads_s,
                         &batch,
                         None,
+                        self.cfg.fc_relu,
                         &mut g_t,
                         &mut g_h,
                     ) / s_count as f32;
@@ -418,7 +433,7 @@ impl AnnLearner {
             None => self.proba_with(&self.trunk, &self.heads[task_id], &xs),
             Some(v) => {
                 let mut rng = Xoshiro256PlusPlus::seed_from_u64(
-                    self.seed ^ 0x5eed_0f_9e37_79b9 ^ (task_id as u64) << 40,
+                    self.seed ^ 0x005e_ed0f_9e37_79b9 ^ (task_id as u64) << 40,
                 );
                 let s_count = self.cfg.vcl_test_samples.max(1);
                 let (mut eps, mut wt, mut wh) = (Vec::new(), Vec::new(), Vec::new());
@@ -448,7 +463,13 @@ impl AnnLearner {
             .flat_map_iter(|chunk| {
                 let mut cache = TrunkCache::default();
                 let last = cache
-                    .forward(&self.shape, trunk, chunk, self.cfg.t_steps)
+                    .forward_with(
+                        &self.shape,
+                        trunk,
+                        chunk,
+                        self.cfg.t_steps,
+                        self.cfg.fc_relu,
+                    )
                     .to_vec();
                 (0..chunk.len())
                     .map(|b| {
@@ -585,5 +606,95 @@ impl ContinualLearner for AnnLearner {
         } else {
             n
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn batch_loss_with_distillation_matches_finite_differences() {
+        // CE through the current head plus LwF distillation through two old heads, all through
+        // the trunk: checks head indexing and the accumulation of ∂L/∂readout from several heads.
+        let shape = TrunkShape {
+            n_in: 5,
+            n_fc: 4,
+            n_hid: 3,
+        };
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+        let trunk: Vec<f32> = shape.init(&mut rng).iter().map(|x| 2.0 * x).collect();
+        let heads: Vec<Vec<f32>> = [2usize, 3, 4]
+            .iter()
+            .map(|&c| init_head(3, c, &mut rng).iter().map(|x| 3.0 * x).collect())
+            .collect();
+        let xs: Vec<SpikeTrain> = (0..3)
+            .map(|_| {
+                let d: Vec<u8> = (0..6 * 5)
+                    .map(|_| (rng.random::<f32>() < 0.4) as u8)
+                    .collect();
+                SpikeTrain::from_dense(6, 5, &d)
+            })
+            .collect();
+        let old: Vec<Vec<f32>> = (0..3)
+            .map(|_| (0..5).map(|_| rng.random_range(-2.0..2.0)).collect())
+            .collect();
+        let items: Vec<Item> = (0..3)
+            .map(|b| Item {
+                x: &xs[b],
+                head: 2,
+                label: b % 4,
+                old: &old[b],
+            })
+            .collect();
+        let lwf = Some((0.7, 2.0, 2));
+        let eval = |trunk: &[f32], heads: &[Vec<f32>]| -> f64 {
+            let mut c = TrunkCache::default();
+            let mut gt = vec![0.0; trunk.len()];
+            let mut gh: Vec<Vec<f32>> = heads.iter().map(|h| vec![0.0; h.len()]).collect();
+            batch_loss(
+                &shape, &mut c, 6, trunk, heads, &items, lwf, true, &mut gt, &mut gh,
+            ) as f64
+        };
+        let mut c = TrunkCache::default();
+        let mut gt = vec![0.0; trunk.len()];
+        let mut gh: Vec<Vec<f32>> = heads.iter().map(|h| vec![0.0; h.len()]).collect();
+        batch_loss(
+            &shape, &mut c, 6, &trunk, &heads, &items, lwf, true, &mut gt, &mut gh,
+        );
+        let e = 2e-3f32;
+        // Central differences of an f32 loss (≈ 2) resolve ≈ ulp/2ε ≈ 6e-5: 2 % relative error
+        // plus an absolute 3e-4.
+        let check = |fd: f64, an: f32, what: &str| {
+            let err = (fd - an as f64).abs();
+            assert!(
+                err < 2e-2 * (fd.abs() + an.abs() as f64) + 3e-4,
+                "{what}: fd {fd} vs {an}"
+            );
+        };
+        for k in 0..heads.len() {
+            for i in 0..heads[k].len() {
+                let (mut p, mut m) = (heads.clone(), heads.clone());
+                p[k][i] += e;
+                m[k][i] -= e;
+                check(
+                    (eval(&trunk, &p) - eval(&trunk, &m)) / (2.0 * e as f64),
+                    gh[k][i],
+                    &format!("head {k}[{i}]"),
+                );
+            }
+        }
+        for i in (0..trunk.len()).step_by(3) {
+            let (mut p, mut m) = (trunk.clone(), trunk.clone());
+            p[i] += e;
+            m[i] -= e;
+            check(
+                (eval(&p, &heads) - eval(&m, &heads)) / (2.0 * e as f64),
+                gt[i],
+                &format!("trunk[{i}]"),
+            );
+        }
+        // The distilled heads got gradient, the untouched CE-only path did not zero them.
+        assert!(gh[0].iter().any(|&g| g != 0.0) && gh[1].iter().any(|&g| g != 0.0));
     }
 }

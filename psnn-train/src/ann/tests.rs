@@ -130,7 +130,7 @@ fn strategies_keep_their_state_and_count_parameters_like_the_paper() {
 fn penalties_keep_the_important_weights_near_the_old_optimum() {
     // After task b, the importance-weighted distance Σ F_i (θ_i − θ_a,i)² from task a's optimum must be
     // much smaller with EWC (and Σ Ω_i (θ_i − θ_a,i)² with SI) than with plain fine-tuning.
-    let ts = vec![toy_task("a", 4, 0, 12, 1), toy_task("b", 4, 4, 12, 2)];
+    let ts = [toy_task("a", 4, 0, 12, 1), toy_task("b", 4, 4, 12, 2)];
     let run = |m: Method, c: AnnConfig| {
         let mut l = AnnLearner::with_shape(m, &c, shape(), 3);
         l.learn_task(0, &ts[0], &mut |_| {});

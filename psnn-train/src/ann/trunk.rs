@@ -65,6 +65,11 @@ impl TrunkShape {
 
     /// PyTorch-style initialisation: FC `U(±1/√n_in)`, LSTM `U(±1/√H)` (one bias vector per gate).
     pub fn init(&self, rng: &mut impl Rng) -> Vec<f32> {
+        self.init_with(rng, 0.0)
+    }
+
+    /// [`Self::init`] with `forget_bias` added to the forget-gate biases.
+    pub fn init_with(&self, rng: &mut impl Rng, forget_bias: f32) -> Vec<f32> {
         let mut w = vec![0.0f32; self.len()];
         let a = 1.0 / (self.n_in as f32).sqrt();
         for x in &mut w[..self.o_wx()] {
@@ -73,6 +78,10 @@ impl TrunkShape {
         let a = 1.0 / (self.n_hid as f32).sqrt();
         for x in &mut w[self.o_wx()..] {
             *x = rng.random_range(-a..a);
+        }
+        let fb = self.o_b() + self.n_hid;
+        for x in &mut w[fb..fb + self.n_hid] {
+            *x += forget_bias;
         }
         w
     }
@@ -95,6 +104,7 @@ pub(crate) fn fast_tanh(x: f32) -> f32 {
 pub struct TrunkCache {
     b: usize,
     t: usize,
+    relu: bool,
     /// Active inputs of row `t·B + b`: `idx[off[r]..off[r+1]]`.
     off: Vec<u32>,
     idx: Vec<u16>,
@@ -139,6 +149,19 @@ impl TrunkCache {
         inputs: &[&SpikeTrain],
         t_steps: usize,
     ) -> &[f32] {
+        self.forward_with(s, w, inputs, t_steps, true)
+    }
+
+    /// [`Self::forward`] with the FC layer's ReLU on (`relu`) or off (linear FC).
+    pub fn forward_with(
+        &mut self,
+        s: &TrunkShape,
+        w: &[f32],
+        inputs: &[&SpikeTrain],
+        t_steps: usize,
+        relu: bool,
+    ) -> &[f32] {
+        self.relu = relu;
         assert_eq!(w.len(), s.len(), "trunk weight buffer has the wrong length");
         let (b, t, f, hd, g) = (inputs.len(), t_steps, s.n_fc, s.n_hid, s.g());
         self.b = b;
@@ -172,8 +195,10 @@ impl TrunkCache {
                     *x += y;
                 }
             }
-            for x in a.iter_mut() {
-                *x = x.max(0.0);
+            if relu {
+                for x in a.iter_mut() {
+                    *x = x.max(0.0);
+                }
             }
         }
         // Input projection of all timesteps at once.
@@ -300,7 +325,7 @@ impl TrunkCache {
         for r in 0..rows {
             let d = &mut self.dh1[r * f..(r + 1) * f];
             for (x, &y) in d.iter_mut().zip(&self.h1[r * f..(r + 1) * f]) {
-                if y <= 0.0 {
+                if self.relu && y <= 0.0 {
                     *x = 0.0;
                 }
             }

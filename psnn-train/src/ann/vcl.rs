@@ -120,7 +120,7 @@ mod tests {
         let (mut gm, mut gl) = (vec![0.0; 3], vec![0.0; 3]);
         q.kl(&p, 0.5, &mut gm, &mut gl);
         fd_check(
-            &|q: &Gaussian| q.kl(&p, 0.5, &mut vec![0.0; 3], &mut vec![0.0; 3]) as f64,
+            &|q: &Gaussian| q.kl(&p, 0.5, &mut [0.0; 3], &mut [0.0; 3]) as f64,
             &q,
             &gm,
             &gl,
