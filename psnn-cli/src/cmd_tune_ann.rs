@@ -8,6 +8,7 @@ use psnn_train::ann::{AnnConfig, AnnLearner, Method};
 use psnn_train::data::synthetic::{generate, SyntheticConfig};
 use psnn_train::data::Benchmark;
 use psnn_train::learner::ContinualLearner;
+use psnn_train::report::figure::{plot_acc, MethodAcc};
 use std::time::Instant;
 
 /// Arguments of `tune-ann`.
@@ -40,6 +41,9 @@ pub struct TuneAnnArgs {
     /// Print the mean training loss of every epoch.
     #[arg(long)]
     verbose: bool,
+    /// Also draw the ACC of every run as a Fig. 3-style PNG to this file.
+    #[arg(long)]
+    figure: Option<std::path::PathBuf>,
     /// Write the results as JSON to this file (atomically).
     #[arg(long)]
     out: Option<std::path::PathBuf>,
@@ -172,6 +176,7 @@ pub fn run(args: &TuneAnnArgs) -> Result<(), String> {
         );
     }
     let mut rows = Vec::new();
+    let mut bars = Vec::new();
     println!("method     knob              value     ACC%    BWT   final% per task    just-learnt%     train s  s/epoch");
     for &m in &methods {
         let (name, grid) = knob(m);
@@ -213,11 +218,31 @@ pub fn run(args: &TuneAnnArgs) -> Result<(), String> {
                 res.train_s,
                 res.train_s / epochs_run as f64
             );
+            bars.push(MethodAcc {
+                method: if name == "none" {
+                    m.name().to_string()
+                } else {
+                    format!("{} {v}", m.name())
+                },
+                acc: vec![res.acc],
+            });
             rows.push(serde_json::json!({
                 "method": m.name(), "knob": name, "value": v, "acc": res.acc, "bwt": res.bwt,
                 "r": res.r, "train_s": res.train_s, "epochs_per_task": args.epochs,
             }));
         }
+    }
+    if let Some(path) = &args.figure {
+        plot_acc(
+            path,
+            &format!(
+                "ANN baselines, validation ACC ({} epochs/task)",
+                args.epochs
+            ),
+            &bars,
+            (160 * bars.len().max(4) as u32, 480),
+        )
+        .map_err(|e| e.to_string())?;
     }
     if let Some(path) = &args.out {
         let doc = serde_json::json!({

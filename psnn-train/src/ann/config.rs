@@ -59,7 +59,8 @@ pub struct AnnConfig {
     pub lr: f32,
     /// Timesteps of each recording used (the paper: first 150).
     pub t_steps: usize,
-    /// Constant added to the LSTM forget-gate biases at initialisation (0 = PyTorch's init).
+    /// Constant added to the LSTM forget-gate biases at initialisation (0 = PyTorch's init;
+    /// default 1, the usual LSTM practice: it learnt the 150-step tasks faster in `tune-ann`).
     pub forget_bias: f32,
     /// ReLU after the FC layer (`false`: the FC layer is linear).
     pub fc_relu: bool,
@@ -92,7 +93,7 @@ impl Default for AnnConfig {
             batch: 20,
             lr: 1e-3,
             t_steps: crate::data::T_DEFAULT,
-            forget_bias: 0.0,
+            forget_bias: 1.0,
             fc_relu: true,
             ewc_lambda: 1000.0,
             ewc_fisher_samples: 0,

@@ -139,6 +139,7 @@ pub fn plot_acc(
                 }
             })
             .y_desc("ACC (%)")
+            .y_label_formatter(&|y| format!("{y:.0}"))
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(draw_err)?;
