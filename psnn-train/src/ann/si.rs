@@ -42,7 +42,11 @@ impl SynapticIntelligence {
         }
     }
 
-    /// End the task at weights `theta`: `Ω += ω / ((θ − θ_start)² + ξ)`, `θ* = θ`.
+    /// End the task at weights `theta`: `Ω += max(0, ω / ((θ − θ_start)² + ξ))`, `θ* = θ`.
+    ///
+    /// The clamp matters: with Adam's noisy steps ω can come out negative for some weights, and a
+    /// negative Ω turns the quadratic surrogate into an unbounded reward for moving away from θ*
+    /// (unclamped, c = 1 wiped out Object when Slip was learnt in `tune-ann`).
     pub fn end_task(&mut self, theta: &[f32], xi: f32) {
         for (((o, &w), &t), &s) in self
             .omega
@@ -52,7 +56,7 @@ impl SynapticIntelligence {
             .zip(&self.start)
         {
             let d = t - s;
-            *o += w / (d * d + xi);
+            *o += (w / (d * d + xi)).max(0.0);
         }
         self.theta_star.copy_from_slice(theta);
         self.active = true;
@@ -105,6 +109,17 @@ mod tests {
         si.end_task(&th, 0.1);
         let d = th[0] - 1.0;
         assert!((si.omega[0] - si.path[0] / (d * d + 0.1)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn negative_path_integrals_give_no_importance() {
+        // A step against the gradient (loss went up) gives ω < 0; Ω must stay ≥ 0.
+        let mut si = SynapticIntelligence::new(2);
+        si.begin_task(&[0.0, 0.0]);
+        si.accumulate(&[1.0, 1.0], &[0.0, 0.0], &[0.5, -0.5]);
+        si.end_task(&[0.5, -0.5], 0.1);
+        assert_eq!(si.omega[0], 0.0);
+        assert!(si.omega[1] > 0.0);
     }
 
     #[test]
