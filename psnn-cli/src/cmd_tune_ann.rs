@@ -8,6 +8,7 @@ use psnn_train::ann::{AnnConfig, AnnLearner, Method};
 use psnn_train::data::synthetic::{generate, SyntheticConfig};
 use psnn_train::data::Benchmark;
 use psnn_train::learner::ContinualLearner;
+use psnn_train::protocol::run_sequence;
 use psnn_train::report::figure::{plot_acc, MethodAcc};
 use std::time::Instant;
 
@@ -73,32 +74,19 @@ fn set_knob(cfg: &mut AnnConfig, m: Method, v: f32) {
 /// Result of one protocol run.
 #[derive(Clone, Debug)]
 pub struct RunResult {
-    /// `r[i][j]`: accuracy on task j after learning task i (joint: one row).
+    /// `r[i][j]`: accuracy on task j after learning task i (joint: the final row only).
     pub r: Vec<Vec<f64>>,
     /// Mean final accuracy.
     pub acc: f64,
-    /// Backward transfer (Eq. 9); 0 for joint training.
+    /// Backward transfer as the paper's Eq. 9 (divides by T); 0 for joint training.
     pub bwt: f64,
-    /// Training wall time (s).
+    /// Wall time of training plus evaluation (s).
     pub train_s: f64,
 }
 
-fn accuracy(l: &dyn ContinualLearner, task: usize, bench: &Benchmark) -> f64 {
-    let t = &bench.tasks[task];
-    let pred = l.predict(task, &t.test);
-    let ok = pred
-        .iter()
-        .zip(&t.test)
-        .filter(|(p, s)| **p == s.label)
-        .count();
-    ok as f64 / t.test.len().max(1) as f64
-}
-
-/// Run the task-incremental protocol on `bench` (its `test` sets are the validation carve-outs here).
+/// Run the task-incremental protocol (`protocol::run_sequence`) on `bench` (whose `test` sets
+/// are the validation carve-outs here).
 pub fn run_protocol(l: &mut dyn ContinualLearner, bench: &Benchmark, verbose: bool) -> RunResult {
-    let n = bench.tasks.len();
-    let mut r = Vec::new();
-    let mut train_s = 0.0;
     let mut sink = |p: &psnn_train::learner::Progress| {
         if verbose {
             eprintln!(
@@ -107,30 +95,14 @@ pub fn run_protocol(l: &mut dyn ContinualLearner, bench: &Benchmark, verbose: bo
             );
         }
     };
-    if l.is_joint() {
-        let t0 = Instant::now();
-        l.learn_joint(&bench.tasks, &mut sink);
-        train_s += t0.elapsed().as_secs_f64();
-        r.push((0..n).map(|j| accuracy(l, j, bench)).collect::<Vec<_>>());
-    } else {
-        for (i, task) in bench.tasks.iter().enumerate() {
-            let t0 = Instant::now();
-            l.learn_task(i, task, &mut sink);
-            train_s += t0.elapsed().as_secs_f64();
-            r.push((0..=i).map(|j| accuracy(l, j, bench)).collect::<Vec<_>>());
-        }
-    }
-    let last = r.last().cloned().unwrap_or_default();
-    let acc = last.iter().sum::<f64>() / last.len().max(1) as f64;
-    let bwt = if l.is_joint() || n < 2 {
-        0.0
-    } else {
-        (0..n - 1).map(|j| last[j] - r[j][j]).sum::<f64>() / (n - 1) as f64
-    };
+    let t0 = Instant::now();
+    let m = run_sequence(l, bench, &mut sink);
+    let train_s = t0.elapsed().as_secs_f64();
+    let r: Vec<Vec<f64>> = m.rows.iter().flatten().cloned().collect();
     RunResult {
+        acc: m.acc().unwrap_or(f64::NAN),
+        bwt: m.bwt_paper().unwrap_or(0.0),
         r,
-        acc,
-        bwt,
         train_s,
     }
 }
@@ -212,7 +184,7 @@ pub fn run(args: &TuneAnnArgs) -> Result<(), String> {
                     .collect::<Vec<_>>()
                     .join("/"),
                 (0..res.r.len())
-                    .map(|i| format!("{:.0}", 100.0 * res.r[i][i.min(res.r[i].len() - 1)]))
+                    .map(|i| format!("{:.0}", 100.0 * res.r[i][i]))
                     .collect::<Vec<_>>()
                     .join("/"),
                 res.train_s,

@@ -1,6 +1,7 @@
 //! `psnn-cli`: the psnn command line.
 use clap::{Parser, Subcommand};
 
+mod cmd_data;
 mod cmd_tune_ann;
 
 #[derive(Parser)]
@@ -18,6 +19,10 @@ struct Cli {
 enum Command {
     /// Print the version of the model format this build reads and writes.
     Version,
+    /// Write the synthetic NeuTouch-like benchmark in the published layout (npy + split files).
+    GenData(cmd_data::GenDataArgs),
+    /// Print activity statistics of a benchmark (default: the built-in synthetic one).
+    DataStats(cmd_data::DataStatsArgs),
     /// Grid-search the ANN baselines' penalty strengths on a validation split of the training data.
     TuneAnn(cmd_tune_ann::TuneAnnArgs),
 }
@@ -26,11 +31,15 @@ fn main() {
     let cli = Cli::parse();
     match cli.command {
         Command::Version => println!("psnn-cli {}", env!("CARGO_PKG_VERSION")),
-        Command::TuneAnn(args) => {
-            if let Err(e) = cmd_tune_ann::run(&args) {
-                eprintln!("error: {e}");
-                std::process::exit(2);
-            }
-        }
+        Command::GenData(a) => exit_on_error(cmd_data::gen_data(&a)),
+        Command::DataStats(a) => exit_on_error(cmd_data::data_stats(&a)),
+        Command::TuneAnn(a) => exit_on_error(cmd_tune_ann::run(&a)),
+    }
+}
+
+fn exit_on_error(r: Result<(), String>) {
+    if let Err(e) = r {
+        eprintln!("error: {e}");
+        std::process::exit(1);
     }
 }

@@ -5,6 +5,8 @@
 pub mod ann;
 pub mod data;
 pub mod learner;
+pub mod metrics;
 pub mod optim;
 pub mod probe;
+pub mod protocol;
 pub mod report;

@@ -580,7 +580,12 @@ impl ContinualLearner for AnnLearner {
         self.train_point(&items, &heads, None, 0, progress);
     }
 
+    /// A task whose head does not exist yet (the protocol's untrained row) predicts class 0, as
+    /// the other learners' untrained heads do.
     fn predict(&self, task_id: usize, samples: &[Sample]) -> Vec<u16> {
+        if task_id >= self.n_heads() {
+            return vec![0; samples.len()];
+        }
         self.predict_proba(task_id, samples)
             .iter()
             .map(|p| argmax(p))

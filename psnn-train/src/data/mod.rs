@@ -57,7 +57,7 @@ impl SpikeTrain {
             s.sort_unstable();
             s.dedup();
             assert!(
-                s.last().map_or(true, |&c| (c as usize) < n_channels),
+                s.last().is_none_or(|&c| (c as usize) < n_channels),
                 "channel out of range"
             );
             indices.extend_from_slice(&s);
@@ -188,6 +188,7 @@ pub struct Benchmark {
     pub tasks: Vec<TaskData>,
 }
 
+pub mod neutouch;
 pub mod split;
 pub mod stats;
 pub mod synthetic;
