@@ -56,7 +56,7 @@ fn shape() -> TrunkShape {
 
 fn cfg() -> AnnConfig {
     AnnConfig {
-        epochs: 25,
+        epochs: 40,
         batch: 8,
         lr: 1e-2,
         t_steps: T,
