@@ -39,6 +39,10 @@ pub struct TuneAnnArgs {
     /// Override settings for every run (`--set lr=3e-3 --set forget_bias=1`).
     #[arg(long = "set")]
     set: Vec<String>,
+    /// Only time `N` forward + backward passes of one batch through the paper's trunk (min and
+    /// median ms per batch), then exit.
+    #[arg(long)]
+    bench_batches: Option<usize>,
     /// Print the mean training loss of every epoch.
     #[arg(long)]
     verbose: bool,
@@ -131,6 +135,9 @@ pub fn run(args: &TuneAnnArgs) -> Result<(), String> {
             "--val-frac must be in (0, 1), got {}",
             args.val_frac
         ));
+    }
+    if let Some(n) = args.bench_batches {
+        return bench_batches(n, args.data_seed);
     }
     let full = generate(&SyntheticConfig {
         seed: args.data_seed,
@@ -226,5 +233,42 @@ pub fn run(args: &TuneAnnArgs) -> Result<(), String> {
         std::fs::write(&tmp, text).map_err(|e| format!("writing {}: {e}", tmp.display()))?;
         std::fs::rename(&tmp, path).map_err(|e| format!("renaming to {}: {e}", path.display()))?;
     }
+    Ok(())
+}
+
+/// Time forward + backward of batches of 20 Container samples through the paper's trunk.
+fn bench_batches(n: usize, data_seed: u64) -> Result<(), String> {
+    use psnn_train::ann::{TrunkCache, TrunkShape};
+    let bench = generate(&SyntheticConfig {
+        seed: data_seed,
+        ..SyntheticConfig::default()
+    });
+    let task = &bench.tasks[0];
+    let shape = TrunkShape::PAPER;
+    let mut rng = <rand::rngs::Xoshiro256PlusPlus as rand::SeedableRng>::seed_from_u64(0);
+    let w = shape.init(&mut rng);
+    let mut grad = vec![0.0f32; shape.len()];
+    let mut cache = TrunkCache::default();
+    let d_last = vec![1e-3f32; 20 * shape.n_hid];
+    let mut times = Vec::new();
+    for k in 0..n.max(1) {
+        let xs: Vec<_> = (0..20)
+            .map(|i| &task.train[(k * 20 + i) % task.train.len()].spikes)
+            .collect();
+        let t0 = Instant::now();
+        cache.forward(&shape, &w, &xs, 150);
+        cache.backward(&shape, &w, &d_last, &mut grad);
+        times.push(t0.elapsed().as_secs_f64() * 1e3);
+    }
+    times.sort_by(|a, b| a.total_cmp(b));
+    let density: f64 =
+        task.train.iter().map(|s| s.spikes.density()).sum::<f64>() / task.train.len() as f64;
+    println!(
+        "trunk forward+backward, batch 20 x 150 steps, input density {:.3}: min {:.1} ms, median {:.1} ms over {} batches",
+        density,
+        times[0],
+        times[times.len() / 2],
+        times.len()
+    );
     Ok(())
 }
