@@ -99,7 +99,7 @@ impl Default for AnnConfig {
             ewc_fisher_samples: 0,
             si_c: 1.0,
             si_xi: 0.1,
-            lwf_alpha: 1.0,
+            lwf_alpha: 0.3,
             lwf_temperature: 2.0,
             vcl_train_samples: 1,
             vcl_test_samples: 10,
