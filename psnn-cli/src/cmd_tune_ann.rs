@@ -18,7 +18,8 @@ pub struct TuneAnnArgs {
     /// Methods to tune (comma-separated): ann-naive, ann-ewc, ann-si, ann-lwf, ann-vcl, ann-jt.
     #[arg(long, default_value = "ann-ewc,ann-si,ann-lwf")]
     methods: String,
-    /// Values of the method's strength to try (comma-separated); default: a per-method grid.
+    /// Values of the method's strength to try (comma-separated; negative values as
+    /// `--values=-6,-10`); default: a per-method grid.
     #[arg(long)]
     values: Option<String>,
     /// Epochs per task (reduced from the paper's 50 to keep the search to minutes).
