@@ -7,6 +7,7 @@ mod cmd_data;
 mod cmd_eval;
 mod cmd_train;
 mod cmd_tune;
+mod cmd_tune_ann;
 
 #[derive(Parser)]
 #[command(
@@ -35,6 +36,8 @@ enum Command {
     GenData(cmd_data::GenDataArgs),
     /// Print activity statistics of a benchmark (default: the built-in synthetic one).
     DataStats(cmd_data::DataStatsArgs),
+    /// Grid-search the ANN baselines' penalty strengths on a validation split of the training data.
+    TuneAnn(cmd_tune_ann::TuneAnnArgs),
 }
 
 fn main() {
@@ -47,6 +50,7 @@ fn main() {
         Command::Bench(a) => exit_on_error(cmd_bench::run(&a)),
         Command::GenData(a) => exit_on_error(cmd_data::gen_data(&a)),
         Command::DataStats(a) => exit_on_error(cmd_data::data_stats(&a)),
+        Command::TuneAnn(a) => exit_on_error(cmd_tune_ann::run(&a)),
     }
 }
 

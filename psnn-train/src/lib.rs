@@ -2,6 +2,7 @@
 //! the ANN baselines), continual-learning metrics, and export of models that `psnn-core` runs.
 #![forbid(unsafe_code)]
 
+pub mod ann;
 pub mod cache;
 pub mod data;
 pub mod device;
@@ -15,3 +16,4 @@ pub mod optim;
 pub mod probe;
 pub mod protocol;
 pub mod psnn;
+pub mod report;
