@@ -5,6 +5,7 @@
 //! [`fixed`] is the same neuron in integer arithmetic; [`fast`] swaps libm for micromath's
 //! approximations (feature `fast-math`, with a measured error bound).
 
+pub mod f32math;
 pub mod fixed;
 
 /// Membrane update, Eq. 1: `u(t) = τ·u(t−1)·(1 − o(t−1)) + I(t)`.
@@ -23,10 +24,11 @@ pub fn membrane(u_prev: f32, spiked_prev: bool, tau: f32, current: f32) -> f32 {
 /// `var_sum` is `Σ_j σ²_w,ij·o_j(t)` (o is binary, so `o² = o`). `base_sigma` σ₀ is the point-estimate
 /// network's constant noise; with `σ₀ = 0` this is exactly the paper's line 9, and `sigma_floor`
 /// keeps a neuron whose inputs are all silent from dividing by zero.
+/// The root is [`f32math::sqrt`] (≤ 1 ulp, FPU-only, same bits on every target).
 #[inline(always)]
 #[must_use]
 pub fn escape_sigma(base_sigma: f32, var_sum: f32, sigma_floor: f32) -> f32 {
-    let s = libm::sqrtf(base_sigma * base_sigma + var_sum);
+    let s = f32math::sqrt(base_sigma * base_sigma + var_sum);
     if s > sigma_floor {
         s
     } else {
@@ -35,11 +37,14 @@ pub fn escape_sigma(base_sigma: f32, var_sum: f32, sigma_floor: f32) -> f32 {
 }
 
 /// Firing probability, Eq. 4: `ρ = 1 / (1 + exp(−(u − V_th)/σ))`.
+///
+/// The exponential is [`f32math::exp`] (single precision only, ≤ 2 ulp): ρ is exactly 0 for
+/// `z < −88.72` (e^−z = ∞), exactly 1 for `z > 87.33` (e^−z = 0), and monotone in `u`.
 #[inline(always)]
 #[must_use]
 pub fn firing_probability(u: f32, v_th: f32, sigma: f32) -> f32 {
     let z = (u - v_th) / sigma;
-    1.0 / (1.0 + libm::expf(-z))
+    1.0 / (1.0 + f32math::exp(-z))
 }
 
 /// Bernoulli draw, Eq. 5, from one 32-bit PRNG output: spike iff `U < ρ` with
@@ -110,6 +115,28 @@ mod tests {
         assert!(bernoulli_spike(1.0, u32::MAX));
     }
 
+    /// ρ against f64, monotone in u, exactly 0/1 at the extremes, never NaN for finite u and σ > 0.
+    #[test]
+    fn firing_probability_accuracy_and_monotonicity() {
+        let mut prev = 0.0f32;
+        let mut worst = 0.0f64;
+        for i in -400_000..=400_000 {
+            let u = i as f32 * 1e-4;
+            let rho = firing_probability(u, 1.0, 0.25);
+            assert!(!rho.is_nan() && (0.0..=1.0).contains(&rho), "u={u}");
+            assert!(rho >= prev, "not monotone at u={u}");
+            prev = rho;
+            let z = (f64::from(u) - 1.0) / 0.25;
+            worst = worst.max((f64::from(rho) - 1.0 / (1.0 + (-z).exp())).abs());
+        }
+        assert!(worst < 2e-7, "worst {worst}");
+        assert_eq!(firing_probability(-1e6, 1.0, 0.01), 0.0);
+        assert_eq!(firing_probability(1e6, 1.0, 0.01), 1.0);
+        assert_eq!(firing_probability(f32::MAX, 0.0, 1e-3), 1.0);
+        assert_eq!(firing_probability(f32::MIN, 0.0, 1e-3), 0.0);
+        assert_eq!(firing_probability(1.0 + 25.0, 1.0, 0.25), 1.0);
+    }
+
     /// The measured error bound of the `fast` kernels against libm.
     #[test]
     fn fast_math_error_bound() {
@@ -127,6 +154,7 @@ mod tests {
             worst_sqrt = worst_sqrt.max((micromath::F32Ext::sqrt(v) - exact).abs() / exact);
         }
         assert!(worst_rho < 2e-3, "rho error {worst_rho}");
+        // (measured against this crate's exp/sqrt, which track f64 to ≤ 2 ulp)
         // Why σ does not use micromath: its sqrt is off by several percent.
         assert!(
             worst_sqrt > 0.01 && worst_sqrt < 0.07,

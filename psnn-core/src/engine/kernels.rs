@@ -1,8 +1,10 @@
 //! One layer timestep on each numeric path, in the CORE CONTRACT's operation order.
 //!
-//! Neuron-major: for neuron i, `I = Σ_{j active, ascending} μ[j·n_out + i]` (and `vs = Σ σ²[j·n_out + i]`),
-//! then σ, membrane, ρ and the spike. The inner loop visits only active inputs, so a step costs
-//! `O(n_out·(1 + active))`; no accumulator vectors are needed, which keeps the state RAM small.
+//! Row-wise (event-driven): for each active input j, ascending, weight row j is added into an accumulator
+//! vector (`acc[i] += μ[j·n_out + i]`, and `σ²` likewise) — per neuron the identical sequence of additions
+//! `I = ((0 + μ_j1) + μ_j2) + …` as the contract's neuron-major loop — then per neuron σ, membrane, ρ and
+//! the spike. Rows are contiguous, so the inner loop is bounds-check free; a step costs
+//! `O(n_out·(1 + active))`. A point-estimate layer's σ (σ⁻¹ in fixed point) is computed once per step.
 
 use super::Mode;
 use crate::lif::{self, fixed as q};
@@ -26,6 +28,8 @@ pub trait Potential:
     const NUMERIC: Numeric;
     /// Neuron parameters in this path's representation.
     type Params: Copy + core::fmt::Debug;
+    /// Per-neuron accumulator of one step: (current, variance sum).
+    type Acc: Copy + Default + core::fmt::Debug;
     /// Read the parameters from a model of matching numeric.
     fn params(model: &Model<'_>) -> Self::Params;
     /// Advance one layer by one timestep; writes the new spike indices into `new_spikes` and returns
@@ -36,6 +40,7 @@ pub trait Potential:
         layer: &LayerView<'_>,
         input: I,
         u: &mut [Self],
+        acc: &mut [Self::Acc],
         prev_spikes: &[u8],
         new_spikes: &mut [u8],
         mode: Mode,
@@ -55,9 +60,18 @@ fn push_spike(new_spikes: &mut [u8], n: &mut usize, i: usize) {
     }
 }
 
+#[inline(always)]
+fn word(c: &[u8]) -> f32 {
+    match c {
+        [a, b, c, d] => f32::from_le_bytes([*a, *b, *c, *d]),
+        _ => 0.0,
+    }
+}
+
 impl Potential for f32 {
     const NUMERIC: Numeric = Numeric::F32;
     type Params = NeuronParams;
+    type Acc = (f32, f32);
 
     fn params(model: &Model<'_>) -> NeuronParams {
         model.params()
@@ -68,45 +82,51 @@ impl Potential for f32 {
         layer: &LayerView<'_>,
         input: I,
         u: &mut [f32],
+        acc: &mut [(f32, f32)],
         prev_spikes: &[u8],
         new_spikes: &mut [u8],
         mode: Mode,
         rng: &mut Xoshiro128PlusPlus,
     ) -> usize {
-        let n_out = layer.n_out();
+        let n_out = layer.n_out().min(acc.len()).min(u.len());
+        let (acc, u) = (&mut acc[..n_out], &mut u[..n_out]);
         // σ only matters for the stochastic rule: deterministic mode skips the variance sum.
         let need_var = layer.has_variance() && mode == Mode::Stochastic;
-        let mut prev = prev_spikes.iter().peekable();
-        let mut n = 0;
-        for (i, u) in u.iter_mut().take(n_out).enumerate() {
-            let spiked_prev = prev.next_if(|&&s| usize::from(s) == i).is_some();
-            let mut current = 0.0f32;
-            let mut vs = 0.0f32;
+        acc.fill((0.0, 0.0));
+        for j in input {
+            let row = layer.mu_row(j).chunks_exact(4);
             if need_var {
-                for j in input.clone() {
-                    let k = j * n_out + i;
-                    current += layer.mu_at(k);
-                    vs += layer.var_at(k);
+                let vrow = layer.var_row_f32(j).chunks_exact(4);
+                for ((a, w), v) in acc.iter_mut().zip(row).zip(vrow) {
+                    a.0 += word(w);
+                    a.1 += word(v);
                 }
             } else {
-                for j in input.clone() {
-                    current += layer.mu_at(j * n_out + i);
+                for (a, w) in acc.iter_mut().zip(row) {
+                    a.0 += word(w);
                 }
             }
+        }
+        #[cfg(feature = "fast-math")]
+        use lif::fast::{escape_sigma, firing_probability};
+        #[cfg(not(feature = "fast-math"))]
+        use lif::{escape_sigma, firing_probability};
+        // Without variances vs = 0 for every neuron, so σ is one value per step (same bits as per neuron).
+        let const_sigma = escape_sigma(p.base_sigma, 0.0, p.sigma_floor);
+        let mut prev = prev_spikes.iter().peekable();
+        let mut n = 0;
+        for (i, (u, &(current, vs))) in u.iter_mut().zip(acc.iter()).enumerate() {
+            let spiked_prev = prev.next_if(|&&s| usize::from(s) == i).is_some();
             *u = lif::membrane(*u, spiked_prev, p.tau, current);
             let o = match mode {
                 Mode::Deterministic => lif::deterministic_spike(*u, p.v_th),
                 Mode::Stochastic => {
-                    #[cfg(not(feature = "fast-math"))]
-                    let rho = {
-                        let sigma = lif::escape_sigma(p.base_sigma, vs, p.sigma_floor);
-                        lif::firing_probability(*u, p.v_th, sigma)
+                    let sigma = if need_var {
+                        escape_sigma(p.base_sigma, vs, p.sigma_floor)
+                    } else {
+                        const_sigma
                     };
-                    #[cfg(feature = "fast-math")]
-                    let rho = {
-                        let sigma = lif::fast::escape_sigma(p.base_sigma, vs, p.sigma_floor);
-                        lif::fast::firing_probability(*u, p.v_th, sigma)
-                    };
+                    let rho = firing_probability(*u, p.v_th, sigma);
                     lif::bernoulli_spike(rho, rng.next_u32())
                 }
             };
@@ -140,6 +160,7 @@ impl Potential for f32 {
 impl Potential for I16F16 {
     const NUMERIC: Numeric = Numeric::Fixed;
     type Params = FixedParams;
+    type Acc = (i32, u32);
 
     fn params(model: &Model<'_>) -> FixedParams {
         model.fixed_params()
@@ -150,49 +171,70 @@ impl Potential for I16F16 {
         layer: &LayerView<'_>,
         input: I,
         u: &mut [I16F16],
+        acc: &mut [(i32, u32)],
         prev_spikes: &[u8],
         new_spikes: &mut [u8],
         mode: Mode,
         rng: &mut Xoshiro128PlusPlus,
     ) -> usize {
-        let n_out = layer.n_out();
-        let has_var = layer.has_variance();
-        let need_var = has_var && mode == Mode::Stochastic;
+        let n_out = layer.n_out().min(acc.len()).min(u.len());
+        let (acc, u) = (&mut acc[..n_out], &mut u[..n_out]);
+        let need_var = layer.has_variance() && mode == Mode::Stochastic;
         let shift = layer.shift();
-        // σ² of each 4-bit code for this layer (Q8.24 bits), so the inner loop is one load and one add.
-        let lut: [u32; 16] =
-            core::array::from_fn(|c| q::variance_from_code(layer.var_e0(), c as u8).to_bits());
-        // A point-estimate layer's σ is the same for every neuron and step: one square root per step.
-        let const_sigma = q::escape_sigma(p.base_sigma, U8F24::ZERO, p.sigma_floor);
-        let mut prev = prev_spikes.iter().peekable();
-        let mut n = 0;
-        for (i, u) in u.iter_mut().take(n_out).enumerate() {
-            let spiked_prev = prev.next_if(|&&s| usize::from(s) == i).is_some();
-            let mut acc = 0i32;
-            let mut vs = 0u32;
-            if need_var {
-                for j in input.clone() {
-                    let k = j * n_out + i;
-                    acc = acc.saturating_add(i32::from(layer.code_at(k)));
-                    let c = usize::from(layer.var_code_at(k));
-                    vs = vs.saturating_add(lut.get(c).copied().unwrap_or(0));
+        acc.fill((0, 0));
+        if need_var {
+            // σ² of each 4-bit code for this layer (Q8.24 bits), so the inner loop is one load and one add.
+            let lut: [u32; 16] =
+                core::array::from_fn(|c| q::variance_from_code(layer.var_e0(), c as u8).to_bits());
+            let var = |c: u8| lut.get(usize::from(c & 15)).copied().unwrap_or(0);
+            for j in input {
+                let row = layer.mu_row(j);
+                // Code sums are exact in i32: |code| ≤ 128 and at most 2¹⁶ active inputs per step.
+                for (a, &w) in acc.iter_mut().zip(row) {
+                    a.0 = a.0.wrapping_add(i32::from(w as i8));
                 }
-            } else {
-                for j in input.clone() {
-                    acc = acc.saturating_add(i32::from(layer.code_at(j * n_out + i)));
+                if let Some(vrow) = layer.var_row_packed(j) {
+                    for (a, &b) in acc.chunks_exact_mut(2).zip(vrow) {
+                        if let [lo, hi] = a {
+                            lo.1 = lo.1.saturating_add(var(b));
+                            hi.1 = hi.1.saturating_add(var(b >> 4));
+                        }
+                    }
+                } else {
+                    for (i, a) in acc.iter_mut().enumerate() {
+                        a.1 = a.1.saturating_add(var(layer.var_code_at(j * n_out + i)));
+                    }
                 }
             }
-            let vs = U8F24::from_bits(vs);
-            *u = q::membrane(*u, spiked_prev, p.tau, q::current_from_codes(acc, shift));
+        } else {
+            for j in input {
+                for (a, &w) in acc.iter_mut().zip(layer.mu_row(j)) {
+                    a.0 = a.0.wrapping_add(i32::from(w as i8));
+                }
+            }
+        }
+        let sq = q::SigmaSquares::new(p.base_sigma, p.sigma_floor);
+        // A point-estimate layer's σ⁻¹ is the same for every neuron: one inverse root per step.
+        let const_inv = q::escape_inv_sigma(sq, U8F24::ZERO);
+        let mut prev = prev_spikes.iter().peekable();
+        let mut n = 0;
+        for (i, (u, &(code_sum, vs))) in u.iter_mut().zip(acc.iter()).enumerate() {
+            let spiked_prev = prev.next_if(|&&s| usize::from(s) == i).is_some();
+            *u = q::membrane(
+                *u,
+                spiked_prev,
+                p.tau,
+                q::current_from_codes(code_sum, shift),
+            );
             let o = match mode {
                 Mode::Deterministic => q::deterministic_spike(*u, p.v_th),
                 Mode::Stochastic => {
-                    let sigma = if has_var {
-                        q::escape_sigma(p.base_sigma, vs, p.sigma_floor)
+                    let inv = if need_var {
+                        q::escape_inv_sigma(sq, U8F24::from_bits(vs))
                     } else {
-                        const_sigma
+                        const_inv
                     };
-                    let rho = q::firing_probability(*u, p.v_th, sigma);
+                    let rho = q::firing_probability(*u, p.v_th, inv);
                     q::bernoulli_spike(rho, rng.next_u32())
                 }
             };

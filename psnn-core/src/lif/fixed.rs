@@ -11,7 +11,10 @@
 //!   PRNG word, exactly the uniform that the f32 path builds.
 //!
 //! The logistic is a 257-entry table of ρ(k/16), k = 0..256, with linear interpolation and the
-//! symmetry ρ(−z) = 1 − ρ(z); beyond |z| ≥ 16 it saturates. σ is an integer square root.
+//! symmetry ρ(−z) = 1 − ρ(z); beyond |z| ≥ 16 it saturates. No division and no 64-bit arithmetic per
+//! neuron: the noise enters as its inverse σ⁻¹ = (σ²)^−½ ([`inv_sigma`]: table + one Newton step,
+//! 32-bit), and `z = (u − V_th)·σ⁻¹` is one 32×32→32 multiply of the top 15 bits of `|u − V_th|` by
+//! σ⁻¹'s 17-bit mantissa ([`firing_probability`]). A point-estimate layer's σ⁻¹ is computed once per step.
 //! Tables are computed at compile time (const evaluation); no floating point runs on the target.
 
 use fixed::types::{I16F16, U8F24};
@@ -57,35 +60,109 @@ pub fn variance_from_code(e0: u8, code: u8) -> U8F24 {
     U8F24::from_bits(if sh >= 32 { 0 } else { mant >> sh })
 }
 
-/// Escape-noise scale `σ = max(sqrt(σ₀² + Σ σ²·o), σ_floor)` in fixed point (integer square root).
-#[inline(always)]
-#[must_use]
-pub fn escape_sigma(base_sigma: I16F16, var_sum: U8F24, sigma_floor: I16F16) -> I16F16 {
-    let b = u64::from(base_sigma.to_bits().unsigned_abs());
-    // σ₀² in Q.32 → Q.24, then add the variance sum (Q.24), then back to Q.32 for the root → Q.16.
-    let s2_q24 = ((b * b) >> 8).saturating_add(u64::from(var_sum.to_bits()));
-    let s = isqrt_u64(s2_q24 << 8);
-    let s = I16F16::from_bits(saturate_i32(s as i64));
-    if s > sigma_floor {
-        s
-    } else {
-        sigma_floor
+/// `σ⁻¹` as `m·2^e`-style scale for [`firing_probability`]: `z_bits = |Δu_bits|·m·2^shift` (see
+/// [`inv_sigma`]). `m = 0` encodes σ = 0 (the step function).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct InvSigma {
+    /// Mantissa of `σ⁻¹`, `≈ 2¹⁵·X^−½` for the normalised `X ∈ [¼, 1)`, so `m ∈ (2¹⁵, 2¹⁶]`; 0 for σ = 0.
+    pub m: u32,
+    /// Binary exponent: `z` in Q16.16 bits is `|Δu|_bits · m · 2^shift` (`shift ∈ −19..=−4`).
+    pub shift: i8,
+}
+
+/// `σ₀²` and `σ_floor²` in Q8.24 (u32, saturating), computed once per layer step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SigmaSquares {
+    /// σ₀² in Q8.24.
+    pub base: u32,
+    /// σ_floor² in Q8.24.
+    pub floor: u32,
+}
+
+impl SigmaSquares {
+    /// Square the Q16.16 `σ₀` and `σ_floor` (the only 64-bit multiplies; once per layer step).
+    #[must_use]
+    pub fn new(base_sigma: I16F16, sigma_floor: I16F16) -> Self {
+        let sq = |x: I16F16| {
+            let b = u64::from(x.to_bits().unsigned_abs());
+            u32::try_from((b * b) >> 8).unwrap_or(u32::MAX)
+        };
+        SigmaSquares {
+            base: sq(base_sigma),
+            floor: sq(sigma_floor),
+        }
     }
 }
 
-/// Eq. 4 in fixed point: `ρ = logistic((u − V_th)/σ)` as Q0.24. σ ≤ 0 gives the step function
-/// (ρ = 1 above threshold, ½ at it, 0 below).
+/// Escape noise as its inverse, `σ⁻¹ = max(σ₀² + Σ σ²·o, σ_floor²)^−½` (the max commutes with the
+/// monotone root), from a Q8.24 variance sum. No division, 32-bit multiplies only.
+/// σ² saturates at the Q8.24 limit 256 (σ ≤ 16, far above trained escape noise).
 #[inline(always)]
 #[must_use]
-pub fn firing_probability(u: I16F16, v_th: I16F16, sigma: I16F16) -> U8F24 {
+pub fn escape_inv_sigma(sq: SigmaSquares, var_sum: U8F24) -> InvSigma {
+    let s2 = sq.base.saturating_add(var_sum.to_bits());
+    inv_sigma(if s2 > sq.floor { s2 } else { sq.floor })
+}
+
+/// `s2^−½` for `s2` = σ² in Q8.24: normalise by an even shift to `X = s2·2ⁿ/2³² ∈ [¼, 1)`, a 96-entry
+/// table of `X^−½` (192 × u16, Q1.15 at interval midpoints, relative error ≤ 2⁻⁹), one Newton step
+/// `y ← y·(3 − X·y²)/2` in 32-bit integers. Measured relative error of σ⁻¹ < 5·10⁻⁵ (test below).
+#[inline(always)]
+#[must_use]
+pub fn inv_sigma(s2: u32) -> InvSigma {
+    if s2 == 0 {
+        return InvSigma { m: 0, shift: 0 };
+    }
+    let n = s2.leading_zeros() & !1;
+    let x = s2 << n; // [2³⁰, 2³²)
+    let idx = ((x >> 24) as usize).wrapping_sub(64);
+    let y0 = u32::from(RSQRT_Q15.get(idx).copied().unwrap_or(1 << 15));
+    // Rounded (not truncated) products, so the step has no downward bias.
+    let t = (y0 * y0 + (1 << 15)) >> 16; // y0² in Q2.14
+    let xh = ((x >> 15) + 1) >> 1; // X in Q0.16
+    let xy2 = (xh * t + (1 << 13)) >> 14; // X·y0² in Q0.16, ≈ 2¹⁶
+    let err = (1i32 << 16) - xy2 as i32; // 1 − X·y0², |err| < 2⁻⁷ in Q0.16
+    let y1 = (y0 as i32 + ((y0 as i32 * err + (1 << 16)) >> 17)) as u32;
+    // σ⁻¹ = (y1/2¹⁵)·2^(n/2 − 4) and z_bits = |Δu|_bits·σ⁻¹ ⇒ shift = n/2 − 19.
+    InvSigma {
+        m: y1,
+        shift: (n / 2) as i8 - 19,
+    }
+}
+
+/// Eq. 4 in fixed point: `ρ = logistic((u − V_th)·σ⁻¹)` as Q0.24, with σ⁻¹ from [`escape_inv_sigma`].
+/// `|Δu|` is cut to its top 15 significant bits, multiplied by the 17-bit mantissa in 32 bits and
+/// shifted; `|z| ≥ 16` saturates. σ = 0 gives the step function (1 above threshold, ½ at it, 0 below).
+#[inline(always)]
+#[must_use]
+pub fn firing_probability(u: I16F16, v_th: I16F16, inv: InvSigma) -> U8F24 {
     let diff = i64::from(u.to_bits()) - i64::from(v_th.to_bits());
-    let sig = i64::from(sigma.to_bits());
-    let z = if sig <= 0 {
-        diff.signum() * i64::from(i32::MAX)
+    let neg = diff < 0;
+    let a = diff.unsigned_abs();
+    let pos = if inv.m == 0 {
+        if a == 0 {
+            ONE_Q24 / 2
+        } else {
+            ONE_Q24
+        }
     } else {
-        (diff << 16) / sig
+        // a < 2³²: keep 15 significant bits so that a'·m < 2³² (m ≤ 2¹⁷).
+        let a = a.min(u64::from(u32::MAX)) as u32;
+        let r = 17u32.saturating_sub(a.leading_zeros());
+        let p = (a >> r) * inv.m;
+        let s = r as i32 + i32::from(inv.shift);
+        let z = if s >= 0 {
+            if p >= (1 << 20) >> s {
+                1 << 20
+            } else {
+                p << s
+            }
+        } else {
+            p >> (-s).min(31)
+        };
+        logistic_abs(z)
     };
-    logistic(I16F16::from_bits(saturate_i32(z)))
+    U8F24::from_bits(if neg { ONE_Q24 - pos } else { pos })
 }
 
 /// Eq. 5 with the f32 path's uniform: spike iff `(r >> 8) < ρ·2²⁴`.
@@ -106,8 +183,14 @@ pub fn deterministic_spike(u: I16F16, v_th: I16F16) -> bool {
 #[must_use]
 pub fn logistic(z: I16F16) -> U8F24 {
     let bits = z.to_bits();
-    let a = bits.unsigned_abs();
-    let pos = if a >= 16 << 16 {
+    let pos = logistic_abs(bits.unsigned_abs());
+    U8F24::from_bits(if bits < 0 { ONE_Q24 - pos } else { pos })
+}
+
+/// `logistic(|z|)` in Q0.24 for `|z|` in Q16.16 bits; saturates to 1 at `|z| ≥ 16`.
+#[inline(always)]
+fn logistic_abs(a: u32) -> u32 {
+    if a >= 16 << 16 {
         ONE_Q24
     } else {
         let idx = (a >> 12) as usize;
@@ -115,8 +198,7 @@ pub fn logistic(z: I16F16) -> U8F24 {
         let lo = LOGISTIC_Q24.get(idx).copied().unwrap_or(ONE_Q24);
         let hi = LOGISTIC_Q24.get(idx + 1).copied().unwrap_or(ONE_Q24);
         lo + (((hi - lo) * frac) >> 12)
-    };
-    U8F24::from_bits(if bits < 0 { ONE_Q24 - pos } else { pos })
+    }
 }
 
 /// `e^−x` for `x ≥ 0` (negative x is treated as 0) in Q16.16, via `2^−x·log₂e` (table + interpolation);
@@ -136,27 +218,6 @@ pub fn exp_neg(x: I16F16) -> I16F16 {
     let hi = EXP2_NEG_Q16.get(idx + 1).copied().unwrap_or(0);
     let m = lo - (((lo - hi) * frac) >> 10);
     I16F16::from_bits((m >> n) as i32)
-}
-
-/// Integer square root `⌊√n⌋` (bitwise, 64-bit integer operations only).
-#[must_use]
-pub fn isqrt_u64(n: u64) -> u64 {
-    let mut x = n;
-    let mut r = 0u64;
-    let mut bit = 1u64 << 62;
-    while bit > n {
-        bit >>= 2;
-    }
-    while bit != 0 {
-        if x >= r + bit {
-            x -= r + bit;
-            r = (r >> 1) + bit;
-        } else {
-            r >>= 1;
-        }
-        bit >>= 2;
-    }
-    r
 }
 
 #[inline(always)]
@@ -186,6 +247,27 @@ pub const LOGISTIC_Q24: [u32; 257] = {
     while k < 257 {
         t[k] = (16_777_216.0 / (1.0 + e) + 0.5) as u32;
         e *= q;
+        k += 1;
+    }
+    t
+};
+
+/// `X^−½` in Q1.15 at the midpoints of the 192 intervals `X ∈ [k/256, (k+1)/256)`, k = 64..256
+/// (Newton's square root of `1/X_mid`, const-evaluated).
+pub const RSQRT_Q15: [u16; 192] = {
+    let mut t = [0u16; 192];
+    let mut k = 0;
+    while k < 192 {
+        let x = (k as f64 + 64.5) / 256.0;
+        // √(1/x) by Newton from 1.5 (1/x ∈ (1, 4]).
+        let v = 1.0 / x;
+        let mut r = 1.5f64;
+        let mut it = 0;
+        while it < 8 {
+            r = 0.5 * (r + v / r);
+            it += 1;
+        }
+        t[k] = (r * 32_768.0 + 0.5) as u16;
         k += 1;
     }
     t
@@ -254,28 +336,6 @@ mod tests {
         assert_eq!(exp_neg(I16F16::MAX), I16F16::ZERO);
     }
 
-    #[test]
-    fn isqrt_exact() {
-        for n in [
-            0u64,
-            1,
-            2,
-            3,
-            4,
-            15,
-            16,
-            17,
-            99,
-            1 << 40,
-            (1 << 40) - 1,
-            u64::MAX,
-        ] {
-            let r = isqrt_u64(n);
-            assert!(u128::from(r) * u128::from(r) <= u128::from(n));
-            assert!(u128::from(r + 1) * u128::from(r + 1) > u128::from(n));
-        }
-    }
-
     /// Hand-worked Q16.16 trace: τ = 0.5, I = 0.75 each step, V_th = 1:
     /// u = 0.75, 1.125 (fires), 0.75 (reset), 1.125 …
     #[test]
@@ -313,27 +373,89 @@ mod tests {
         assert_eq!(variance_from_code(255, 14), U8F24::ZERO);
     }
 
+    /// Inverse escape noise vs f64 over σ² from 2⁻²⁴ to 128: relative error < 5·10⁻⁵ (measured 4.3·10⁻⁵).
     #[test]
-    fn sigma_matches_formula() {
-        let s = escape_sigma(q(0.25), U8F24::from_num(0.0), q(0.01));
-        assert!((s.to_num::<f64>() - 0.25).abs() < 2e-5);
-        let s = escape_sigma(q(0.3), U8F24::from_num(0.16), q(0.01));
-        assert!((s.to_num::<f64>() - 0.5).abs() < 2e-5);
-        assert_eq!(escape_sigma(I16F16::ZERO, U8F24::ZERO, q(0.125)), q(0.125));
+    fn inv_sigma_error_bound() {
+        let mut worst = 0.0f64;
+        let mut s2 = 1u32;
+        while s2 < u32::MAX / 2 {
+            let inv = inv_sigma(s2);
+            let got = f64::from(inv.m) * 2f64.powi(i32::from(inv.shift));
+            let want = 1.0 / (f64::from(s2) / 16_777_216.0).sqrt();
+            worst = worst.max((got / want - 1.0).abs());
+            s2 += 1 + s2 / 1000;
+        }
+        assert!(worst < 5e-5, "worst {worst}");
+        assert_eq!(inv_sigma(0).m, 0);
+        for (k, &v) in RSQRT_Q15.iter().enumerate() {
+            let exact = 32_768.0 / ((k as f64 + 64.5) / 256.0).sqrt();
+            assert!((f64::from(v) - exact).abs() <= 0.5 + 1e-9, "k={k}");
+        }
+    }
+
+    /// σ⁻¹ from (σ₀, Σσ², σ_floor): the floor applies to σ², the base term adds in.
+    #[test]
+    fn inv_sigma_matches_formula() {
+        let val = |inv: InvSigma| f64::from(inv.m) * 2f64.powi(i32::from(inv.shift));
+        let sq = SigmaSquares::new(q(0.25), q(0.01));
+        assert!((val(escape_inv_sigma(sq, U8F24::ZERO)) - 4.0).abs() < 2e-4);
+        let sq = SigmaSquares::new(q(0.3), q(0.01));
+        assert!((val(escape_inv_sigma(sq, U8F24::from_num(0.16))) - 2.0).abs() < 1e-4);
+        let sq = SigmaSquares::new(I16F16::ZERO, q(0.125));
+        assert!((val(escape_inv_sigma(sq, U8F24::ZERO)) - 8.0).abs() < 4e-4);
+        let sq = SigmaSquares::new(I16F16::ZERO, I16F16::ZERO);
+        assert_eq!(escape_inv_sigma(sq, U8F24::ZERO).m, 0);
+    }
+
+    /// ρ over u ∈ [−4, 6], σ ∈ {0.01 … 15}: within 7·10⁻⁵ of the exact logistic (measured 6.1·10⁻⁵:
+    /// the table logistic's 5·10⁻⁵ plus σ⁻¹ and 15-bit |Δu|), monotone in u.
+    #[test]
+    fn probability_error_bound_and_monotone() {
+        for sigma in [0.01f64, 0.05, 0.25, 0.7, 1.0, 3.3, 15.0] {
+            let sq = SigmaSquares::new(q(sigma), I16F16::ZERO);
+            let inv = escape_inv_sigma(sq, U8F24::ZERO);
+            let mut worst = 0.0f64;
+            let mut prev = 0u32;
+            for i in -40_000..=60_000 {
+                let u = q(f64::from(i) / 10_000.0);
+                let rho = firing_probability(u, q(1.0), inv).to_bits();
+                assert!(rho >= prev, "not monotone at σ={sigma} u={u}");
+                prev = rho;
+                let s = q(sigma).to_num::<f64>();
+                let z = (u.to_num::<f64>() - 1.0) / s;
+                let exact = 1.0 / (1.0 + (-z).exp());
+                worst = worst.max((f64::from(rho) / 16_777_216.0 - exact).abs());
+            }
+            assert!(worst < 7e-5, "σ={sigma}: worst {worst}");
+        }
+        // Extremes of the Q16.16 range saturate instead of overflowing.
+        let inv = inv_sigma(1);
+        assert_eq!(
+            firing_probability(I16F16::MAX, I16F16::MIN, inv).to_bits(),
+            ONE_Q24
+        );
+        assert_eq!(
+            firing_probability(I16F16::MIN, I16F16::MAX, inv).to_bits(),
+            0
+        );
     }
 
     #[test]
     fn probability_and_bernoulli() {
-        let p = firing_probability(q(1.25), q(1.0), q(0.25));
+        let inv = escape_inv_sigma(SigmaSquares::new(q(0.25), q(0.01)), U8F24::ZERO);
+        let p = firing_probability(q(1.25), q(1.0), inv);
         let exact = 1.0 / (1.0 + (-1.0f64).exp());
         assert!((f64::from(p.to_bits()) / 16_777_216.0 - exact).abs() < 5e-5);
         assert_eq!(
-            firing_probability(q(2.0), q(1.0), I16F16::ZERO).to_bits(),
-            ONE_Q24
+            firing_probability(q(1.0), q(1.0), inv).to_bits(),
+            ONE_Q24 / 2
         );
+        let step = InvSigma { m: 0, shift: 0 };
+        assert_eq!(firing_probability(q(2.0), q(1.0), step).to_bits(), ONE_Q24);
+        assert_eq!(firing_probability(q(0.0), q(1.0), step).to_bits(), 0);
         assert_eq!(
-            firing_probability(q(0.0), q(1.0), I16F16::ZERO).to_bits(),
-            0
+            firing_probability(q(1.0), q(1.0), step).to_bits(),
+            ONE_Q24 / 2
         );
         let half = U8F24::from_bits(ONE_Q24 / 2);
         assert!(bernoulli_spike(half, 0x7FFF_FFFF));
