@@ -22,16 +22,26 @@ use fixed::types::{I16F16, U8F24};
 /// `1.0` in the Q0.24 probability scale.
 pub const ONE_Q24: u32 = 1 << 24;
 
-/// Eq. 1 in Q16.16, saturating: `u = (o_prev ? 0 : τ·u_prev) + I`.
+/// Eq. 1 in Q16.16, saturating: `u = (o_prev ? 0 : τ·u_prev) + I`, `τ·u` rounded toward −∞.
+///
+/// For `0 ≤ τ ≤ 1` (every trained model) the product is two 32-bit multiplies on the 16-bit halves of `u`
+/// (exact, cannot overflow since `|τ·u| ≤ |u|`), so no 64-bit multiply runs on a Cortex-M0.
 #[inline(always)]
 #[must_use]
 pub fn membrane(u_prev: I16F16, spiked_prev: bool, tau: I16F16, current: I16F16) -> I16F16 {
     let kept = if spiked_prev {
-        I16F16::ZERO
+        0
     } else {
-        tau.saturating_mul(u_prev)
+        let (t, u) = (tau.to_bits(), u_prev.to_bits());
+        if (0..=1 << 16).contains(&t) {
+            let hi = t * (u >> 16);
+            let lo = ((t as u32 * (u as u32 & 0xFFFF)) >> 16) as i32;
+            hi + lo
+        } else {
+            saturate_i32((i64::from(t) * i64::from(u)) >> 16)
+        }
     };
-    kept.saturating_add(current)
+    I16F16::from_bits(kept.saturating_add(current.to_bits()))
 }
 
 /// The current `I = Σ_j q_j·2^−shift` from the exact integer sum of the active inputs' weight codes.
@@ -39,11 +49,18 @@ pub fn membrane(u_prev: I16F16, spiked_prev: bool, tau: I16F16, current: I16F16)
 #[must_use]
 pub fn current_from_codes(code_sum: i32, shift: u8) -> I16F16 {
     let bits = if shift <= 16 {
-        i64::from(code_sum) << (16 - shift)
+        let s = u32::from(16 - shift);
+        if code_sum.unsigned_abs() < 1 << (31 - s) {
+            code_sum << s
+        } else if code_sum < 0 {
+            i32::MIN
+        } else {
+            i32::MAX
+        }
     } else {
-        i64::from(code_sum) >> (shift.min(63) - 16)
+        code_sum >> u32::from(shift - 16).min(31)
     };
-    I16F16::from_bits(saturate_i32(bits))
+    I16F16::from_bits(bits)
 }
 
 /// 4-bit variance code → σ² in Q8.24: codes `c ∈ 0..=14` mean `σ² = 2^−(e0 + c)/2` (half-octave steps below
@@ -359,12 +376,53 @@ mod tests {
         );
     }
 
+    /// The 32-bit split product equals the exact floor(τ·u / 2¹⁶) for τ ∈ [0, 1], any u.
+    #[test]
+    fn membrane_split_product_is_exact() {
+        let mut x = 0x1234_5678u32;
+        for k in 0..200_000u32 {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            let t = if k % 7 == 0 {
+                1 << 16
+            } else {
+                (x >> 7) & 0x1FFFF
+            }
+            .min(1 << 16) as i32;
+            let u = x.rotate_left(11) as i32;
+            let want = ((i64::from(t) * i64::from(u)) >> 16) as i32;
+            let got = membrane(
+                I16F16::from_bits(u),
+                false,
+                I16F16::from_bits(t),
+                I16F16::ZERO,
+            );
+            assert_eq!(got.to_bits(), want, "t={t} u={u}");
+        }
+        // τ > 1 takes the saturating 64-bit path.
+        assert_eq!(
+            membrane(I16F16::MAX, false, q(2.0), I16F16::ZERO),
+            I16F16::MAX
+        );
+        assert_eq!(
+            membrane(I16F16::MIN, false, q(2.0), I16F16::ZERO),
+            I16F16::MIN
+        );
+        assert_eq!(membrane(q(3.0), false, q(1.5), q(-0.5)), q(4.0));
+    }
+
     #[test]
     fn current_and_variance_codes() {
         assert_eq!(current_from_codes(3, 2), q(0.75));
         assert_eq!(current_from_codes(-64, 7), q(-0.5));
         assert_eq!(current_from_codes(1 << 20, 18), q(4.0));
         assert_eq!(current_from_codes(i32::MAX, 0), I16F16::MAX);
+        assert_eq!(current_from_codes(i32::MIN, 0), I16F16::MIN);
+        assert_eq!(current_from_codes(-(1 << 15), 0), I16F16::MIN);
+        assert_eq!(current_from_codes(1 << 15, 0), I16F16::MAX);
+        assert_eq!(current_from_codes((1 << 15) - 1, 0), q(32767.0));
+        assert_eq!(current_from_codes(-3, 24), I16F16::from_bits(-1));
         assert_eq!(variance_from_code(0, 0), U8F24::ONE);
         assert_eq!(variance_from_code(2, 0), U8F24::from_num(0.5));
         assert_eq!(variance_from_code(1, 1), U8F24::from_num(0.5));
