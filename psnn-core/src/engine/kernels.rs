@@ -1,10 +1,12 @@
 //! One layer timestep on each numeric path, in the CORE CONTRACT's operation order.
 //!
-//! Row-wise (event-driven): for each active input j, ascending, weight row j is added into an accumulator
-//! vector (`acc[i] += μ[j·n_out + i]`, and `σ²` likewise) — per neuron the identical sequence of additions
-//! `I = ((0 + μ_j1) + μ_j2) + …` as the contract's neuron-major loop — then per neuron σ, membrane, ρ and
-//! the spike. Rows are contiguous, so the inner loop is bounds-check free; a step costs
-//! `O(n_out·(1 + active))`. A point-estimate layer's σ (σ⁻¹ in fixed point) is computed once per step.
+//! Blocked neuron-major (event-driven): for a block of B consecutive neurons (8 on the f32 path, 4 in
+//! fixed point), the B accumulators stay in registers while the active inputs j are visited in ascending
+//! order, adding the B contiguous weights `μ[j·n_out + i0 .. + B]` of row j (one bounds check per row and
+//! block) — per neuron exactly the contract's sequence `I = ((0 + μ_j1) + μ_j2) + …`. Then per neuron σ,
+//! membrane, ρ and the spike, in index order (so the random draws keep their order). No accumulator
+//! vector in RAM; a step costs `O(n_out·(1 + active))`. A point-estimate layer's σ (σ⁻¹ in fixed point)
+//! is computed once per step.
 
 use super::Mode;
 use crate::lif::{self, fixed as q};
@@ -28,8 +30,6 @@ pub trait Potential:
     const NUMERIC: Numeric;
     /// Neuron parameters in this path's representation.
     type Params: Copy + core::fmt::Debug;
-    /// Per-neuron accumulator of one step: (current, variance sum).
-    type Acc: Copy + Default + core::fmt::Debug;
     /// Read the parameters from a model of matching numeric.
     fn params(model: &Model<'_>) -> Self::Params;
     /// Advance one layer by one timestep; writes the new spike indices into `new_spikes` and returns
@@ -40,7 +40,6 @@ pub trait Potential:
         layer: &LayerView<'_>,
         input: I,
         u: &mut [Self],
-        acc: &mut [Self::Acc],
         prev_spikes: &[u8],
         new_spikes: &mut [u8],
         mode: Mode,
@@ -68,10 +67,69 @@ fn word(c: &[u8]) -> f32 {
     }
 }
 
+/// Neurons per block on the f32 path (16 accumulators: 8 currents, 8 variance sums in FPU registers).
+const BLOCK_F32: usize = 8;
+/// Neurons per block on the fixed path (8 integer accumulators fit the Cortex-M0's low registers).
+const BLOCK_FIXED: usize = 4;
+
+/// Sum the `B` weights (and variances) starting at neuron `i0` over the active rows, f32.
+/// The per-row adds are written out ([`add_f32`]) so that they unroll even at `opt-level = "s"` and the
+/// accumulators stay in registers.
+#[inline(always)]
+fn sum_block_f32<const B: usize, I: Iterator<Item = usize>>(
+    mu: &[u8],
+    var: Option<&[u8]>,
+    n_out: usize,
+    i0: usize,
+    input: I,
+) -> ([f32; B], [f32; B]) {
+    let mut cur = [0.0f32; B];
+    let mut vs = [0.0f32; B];
+    match var {
+        Some(var) => {
+            for j in input {
+                let off = 4 * (j * n_out + i0);
+                if let (Some(w), Some(v)) = (mu.get(off..off + 4 * B), var.get(off..off + 4 * B)) {
+                    add_f32(&mut cur, w);
+                    add_f32(&mut vs, v);
+                }
+            }
+        }
+        None => {
+            for j in input {
+                let off = 4 * (j * n_out + i0);
+                if let Some(w) = mu.get(off..off + 4 * B) {
+                    add_f32(&mut cur, w);
+                }
+            }
+        }
+    }
+    (cur, vs)
+}
+
+/// `acc[k] += f32(w[4k..4k + 4])` for k in `0..B` (B = 8 or 1), unrolled by hand.
+#[inline(always)]
+fn add_f32<const B: usize>(acc: &mut [f32; B], w: &[u8]) {
+    let f = |k: usize| w.get(4 * k..4 * k + 4).map_or(0.0, word);
+    if let (Ok(a), true) = (<&mut [f32; 8]>::try_from(&mut acc[..]), w.len() >= 32) {
+        a[0] += f(0);
+        a[1] += f(1);
+        a[2] += f(2);
+        a[3] += f(3);
+        a[4] += f(4);
+        a[5] += f(5);
+        a[6] += f(6);
+        a[7] += f(7);
+    } else {
+        for (k, a) in acc.iter_mut().enumerate() {
+            *a += f(k);
+        }
+    }
+}
+
 impl Potential for f32 {
     const NUMERIC: Numeric = Numeric::F32;
     type Params = NeuronParams;
-    type Acc = (f32, f32);
 
     fn params(model: &Model<'_>) -> NeuronParams {
         model.params()
@@ -82,31 +140,16 @@ impl Potential for f32 {
         layer: &LayerView<'_>,
         input: I,
         u: &mut [f32],
-        acc: &mut [(f32, f32)],
         prev_spikes: &[u8],
         new_spikes: &mut [u8],
         mode: Mode,
         rng: &mut Xoshiro128PlusPlus,
     ) -> usize {
-        let n_out = layer.n_out().min(acc.len()).min(u.len());
-        let (acc, u) = (&mut acc[..n_out], &mut u[..n_out]);
+        let n_out = layer.n_out().min(u.len());
         // σ only matters for the stochastic rule: deterministic mode skips the variance sum.
         let need_var = layer.has_variance() && mode == Mode::Stochastic;
-        acc.fill((0.0, 0.0));
-        for j in input {
-            let row = layer.mu_row(j).chunks_exact(4);
-            if need_var {
-                let vrow = layer.var_row_f32(j).chunks_exact(4);
-                for ((a, w), v) in acc.iter_mut().zip(row).zip(vrow) {
-                    a.0 += word(w);
-                    a.1 += word(v);
-                }
-            } else {
-                for (a, w) in acc.iter_mut().zip(row) {
-                    a.0 += word(w);
-                }
-            }
-        }
+        let (mu, var) = layer.raw();
+        let var = var.filter(|_| need_var);
         #[cfg(feature = "fast-math")]
         use lif::fast::{escape_sigma, firing_probability};
         #[cfg(not(feature = "fast-math"))]
@@ -115,24 +158,38 @@ impl Potential for f32 {
         let const_sigma = escape_sigma(p.base_sigma, 0.0, p.sigma_floor);
         let mut prev = prev_spikes.iter().peekable();
         let mut n = 0;
-        for (i, (u, &(current, vs))) in u.iter_mut().zip(acc.iter()).enumerate() {
-            let spiked_prev = prev.next_if(|&&s| usize::from(s) == i).is_some();
-            *u = lif::membrane(*u, spiked_prev, p.tau, current);
-            let o = match mode {
-                Mode::Deterministic => lif::deterministic_spike(*u, p.v_th),
-                Mode::Stochastic => {
-                    let sigma = if need_var {
-                        escape_sigma(p.base_sigma, vs, p.sigma_floor)
-                    } else {
-                        const_sigma
-                    };
-                    let rho = firing_probability(*u, p.v_th, sigma);
-                    lif::bernoulli_spike(rho, rng.next_u32())
+        let mut neuron =
+            |i: usize, u: &mut f32, current: f32, vs: f32, rng: &mut Xoshiro128PlusPlus| {
+                let spiked_prev = prev.next_if(|&&s| usize::from(s) == i).is_some();
+                *u = lif::membrane(*u, spiked_prev, p.tau, current);
+                let o = match mode {
+                    Mode::Deterministic => lif::deterministic_spike(*u, p.v_th),
+                    Mode::Stochastic => {
+                        let sigma = if need_var {
+                            escape_sigma(p.base_sigma, vs, p.sigma_floor)
+                        } else {
+                            const_sigma
+                        };
+                        let rho = firing_probability(*u, p.v_th, sigma);
+                        lif::bernoulli_spike(rho, rng.next_u32())
+                    }
+                };
+                if o {
+                    push_spike(new_spikes, &mut n, i);
                 }
             };
-            if o {
-                push_spike(new_spikes, &mut n, i);
+        let (blocks, tail) = u[..n_out].split_at_mut(n_out - n_out % BLOCK_F32);
+        for (b, ub) in blocks.chunks_exact_mut(BLOCK_F32).enumerate() {
+            let i0 = b * BLOCK_F32;
+            let (cur, vs) = sum_block_f32::<BLOCK_F32, _>(mu, var, n_out, i0, input.clone());
+            for (k, u) in ub.iter_mut().enumerate() {
+                neuron(i0 + k, u, cur[k], vs[k], rng);
             }
+        }
+        let i0 = blocks.len();
+        for (k, u) in tail.iter_mut().enumerate() {
+            let (cur, vs) = sum_block_f32::<1, _>(mu, var, n_out, i0 + k, input.clone());
+            neuron(i0 + k, u, cur[0], vs[0], rng);
         }
         n
     }
@@ -157,10 +214,60 @@ impl Potential for f32 {
     }
 }
 
+/// Sum the `B` weight codes (and σ² codes through `lut`) starting at neuron `i0` over the active rows.
+#[inline(always)]
+fn sum_block_fixed<const B: usize, I: Iterator<Item = usize>>(
+    layer: &LayerView<'_>,
+    lut: Option<&[u32; 16]>,
+    i0: usize,
+    input: I,
+) -> ([i32; B], [u32; B]) {
+    let n_out = layer.n_out();
+    let (mu, var) = layer.raw();
+    let mut acc = [0i32; B];
+    let mut vs = [0u32; B];
+    let var_of = |lut: &[u32; 16], c: u8| lut.get(usize::from(c & 15)).copied().unwrap_or(0);
+    // Packed σ² bytes line up with the block when rows start on a byte (n_out even) and B is even.
+    let packed = var.filter(|_| B % 2 == 0 && n_out % 2 == 0 && i0 % 2 == 0);
+    for j in input {
+        let off = j * n_out + i0;
+        // Code sums are exact in i32: |code| ≤ 128 and at most 2¹⁶ active inputs per step.
+        if let Some(w) = mu.get(off..off + B) {
+            let c = |k: usize| i32::from(w.get(k).map_or(0, |&b| b as i8));
+            if let Ok(a) = <&mut [i32; 4]>::try_from(&mut acc[..]) {
+                a[0] = a[0].wrapping_add(c(0));
+                a[1] = a[1].wrapping_add(c(1));
+                a[2] = a[2].wrapping_add(c(2));
+                a[3] = a[3].wrapping_add(c(3));
+            } else {
+                for (k, a) in acc.iter_mut().enumerate() {
+                    *a = a.wrapping_add(c(k));
+                }
+            }
+        }
+        if let Some(lut) = lut {
+            let bytes = packed.and_then(|v| v.get(off / 2..off / 2 + B / 2));
+            match (bytes, <&mut [u32; 4]>::try_from(&mut vs[..])) {
+                (Some(&[b0, b1]), Ok(s)) => {
+                    s[0] = s[0].saturating_add(var_of(lut, b0));
+                    s[1] = s[1].saturating_add(var_of(lut, b0 >> 4));
+                    s[2] = s[2].saturating_add(var_of(lut, b1));
+                    s[3] = s[3].saturating_add(var_of(lut, b1 >> 4));
+                }
+                _ => {
+                    for (k, s) in vs.iter_mut().enumerate() {
+                        *s = s.saturating_add(var_of(lut, layer.var_code_at(off + k)));
+                    }
+                }
+            }
+        }
+    }
+    (acc, vs)
+}
+
 impl Potential for I16F16 {
     const NUMERIC: Numeric = Numeric::Fixed;
     type Params = FixedParams;
-    type Acc = (i32, u32);
 
     fn params(model: &Model<'_>) -> FixedParams {
         model.fixed_params()
@@ -171,76 +278,63 @@ impl Potential for I16F16 {
         layer: &LayerView<'_>,
         input: I,
         u: &mut [I16F16],
-        acc: &mut [(i32, u32)],
         prev_spikes: &[u8],
         new_spikes: &mut [u8],
         mode: Mode,
         rng: &mut Xoshiro128PlusPlus,
     ) -> usize {
-        let n_out = layer.n_out().min(acc.len()).min(u.len());
-        let (acc, u) = (&mut acc[..n_out], &mut u[..n_out]);
+        let n_out = layer.n_out().min(u.len());
         let need_var = layer.has_variance() && mode == Mode::Stochastic;
         let shift = layer.shift();
-        acc.fill((0, 0));
-        if need_var {
-            // σ² of each 4-bit code for this layer (Q8.24 bits), so the inner loop is one load and one add.
-            let lut: [u32; 16] =
-                core::array::from_fn(|c| q::variance_from_code(layer.var_e0(), c as u8).to_bits());
-            let var = |c: u8| lut.get(usize::from(c & 15)).copied().unwrap_or(0);
-            for j in input {
-                let row = layer.mu_row(j);
-                // Code sums are exact in i32: |code| ≤ 128 and at most 2¹⁶ active inputs per step.
-                for (a, &w) in acc.iter_mut().zip(row) {
-                    a.0 = a.0.wrapping_add(i32::from(w as i8));
-                }
-                if let Some(vrow) = layer.var_row_packed(j) {
-                    for (a, &b) in acc.chunks_exact_mut(2).zip(vrow) {
-                        if let [lo, hi] = a {
-                            lo.1 = lo.1.saturating_add(var(b));
-                            hi.1 = hi.1.saturating_add(var(b >> 4));
-                        }
-                    }
-                } else {
-                    for (i, a) in acc.iter_mut().enumerate() {
-                        a.1 = a.1.saturating_add(var(layer.var_code_at(j * n_out + i)));
-                    }
-                }
-            }
+        // σ² of each 4-bit code for this layer (Q8.24 bits), so the inner loop is one load and one add.
+        let lut: [u32; 16] = if need_var {
+            core::array::from_fn(|c| q::variance_from_code(layer.var_e0(), c as u8).to_bits())
         } else {
-            for j in input {
-                for (a, &w) in acc.iter_mut().zip(layer.mu_row(j)) {
-                    a.0 = a.0.wrapping_add(i32::from(w as i8));
-                }
-            }
-        }
+            [0; 16]
+        };
+        let lut = Some(&lut).filter(|_| need_var);
         let sq = q::SigmaSquares::new(p.base_sigma, p.sigma_floor);
         // A point-estimate layer's σ⁻¹ is the same for every neuron: one inverse root per step.
         let const_inv = q::escape_inv_sigma(sq, U8F24::ZERO);
         let mut prev = prev_spikes.iter().peekable();
         let mut n = 0;
-        for (i, (u, &(code_sum, vs))) in u.iter_mut().zip(acc.iter()).enumerate() {
-            let spiked_prev = prev.next_if(|&&s| usize::from(s) == i).is_some();
-            *u = q::membrane(
-                *u,
-                spiked_prev,
-                p.tau,
-                q::current_from_codes(code_sum, shift),
-            );
-            let o = match mode {
-                Mode::Deterministic => q::deterministic_spike(*u, p.v_th),
-                Mode::Stochastic => {
-                    let inv = if need_var {
-                        q::escape_inv_sigma(sq, U8F24::from_bits(vs))
-                    } else {
-                        const_inv
-                    };
-                    let rho = q::firing_probability(*u, p.v_th, inv);
-                    q::bernoulli_spike(rho, rng.next_u32())
+        let mut neuron =
+            |i: usize, u: &mut I16F16, code_sum: i32, vs: u32, rng: &mut Xoshiro128PlusPlus| {
+                let spiked_prev = prev.next_if(|&&s| usize::from(s) == i).is_some();
+                *u = q::membrane(
+                    *u,
+                    spiked_prev,
+                    p.tau,
+                    q::current_from_codes(code_sum, shift),
+                );
+                let o = match mode {
+                    Mode::Deterministic => q::deterministic_spike(*u, p.v_th),
+                    Mode::Stochastic => {
+                        let inv = if need_var {
+                            q::escape_inv_sigma(sq, U8F24::from_bits(vs))
+                        } else {
+                            const_inv
+                        };
+                        let rho = q::firing_probability(*u, p.v_th, inv);
+                        q::bernoulli_spike(rho, rng.next_u32())
+                    }
+                };
+                if o {
+                    push_spike(new_spikes, &mut n, i);
                 }
             };
-            if o {
-                push_spike(new_spikes, &mut n, i);
+        let (blocks, tail) = u[..n_out].split_at_mut(n_out - n_out % BLOCK_FIXED);
+        for (b, ub) in blocks.chunks_exact_mut(BLOCK_FIXED).enumerate() {
+            let i0 = b * BLOCK_FIXED;
+            let (acc, vs) = sum_block_fixed::<BLOCK_FIXED, _>(layer, lut, i0, input.clone());
+            for (k, u) in ub.iter_mut().enumerate() {
+                neuron(i0 + k, u, acc[k], vs[k], rng);
             }
+        }
+        let i0 = blocks.len();
+        for (k, u) in tail.iter_mut().enumerate() {
+            let (acc, vs) = sum_block_fixed::<1, _>(layer, lut, i0 + k, input.clone());
+            neuron(i0 + k, u, acc[0], vs[0], rng);
         }
         n
     }

@@ -135,13 +135,12 @@ impl<T: Potential, const N: usize> LayerState<T, N> {
         p: &T::Params,
         view: &LayerView<'_>,
         input: I,
-        acc: &mut [T::Acc],
         scratch: &mut [u8],
         mode: Mode,
         rng: &mut Xoshiro128PlusPlus,
     ) {
         let prev = self.spikes.get(..usize::from(self.n_spikes)).unwrap_or(&[]);
-        let n = T::layer_step(p, view, input, &mut self.u, acc, prev, scratch, mode, rng);
+        let n = T::layer_step(p, view, input, &mut self.u, prev, scratch, mode, rng);
         for (d, s) in self.spikes.iter_mut().zip(scratch.iter()).take(n) {
             *d = *s;
         }
@@ -164,7 +163,6 @@ pub struct Engine<'m, T: Potential, const L: usize, const W: usize, const C: usi
     head_state: LayerState<T, C>,
     counts: [u16; C],
     scratch: [u8; W],
-    acc: [T::Acc; W],
 }
 
 impl<'m, T: Potential, const L: usize, const W: usize, const C: usize> Engine<'m, T, L, W, C> {
@@ -204,7 +202,6 @@ impl<'m, T: Potential, const L: usize, const W: usize, const C: usize> Engine<'m
             head_state: LayerState::new(h.n_out()),
             counts: [0; C],
             scratch: [0; W],
-            acc: [T::Acc::default(); W],
         })
     }
 
@@ -285,7 +282,6 @@ impl<'m, T: Potential, const L: usize, const W: usize, const C: usize> Engine<'m
                     &self.params,
                     view,
                     input.clone(),
-                    &mut self.acc,
                     &mut self.scratch,
                     self.mode,
                     &mut self.rng,
@@ -296,7 +292,6 @@ impl<'m, T: Potential, const L: usize, const W: usize, const C: usize> Engine<'m
                         &self.params,
                         view,
                         spikes,
-                        &mut self.acc,
                         &mut self.scratch,
                         self.mode,
                         &mut self.rng,
@@ -313,7 +308,6 @@ impl<'m, T: Potential, const L: usize, const W: usize, const C: usize> Engine<'m
                 &self.params,
                 view,
                 spikes,
-                &mut self.acc,
                 &mut self.scratch,
                 self.mode,
                 &mut self.rng,

@@ -450,7 +450,6 @@ fn fixed_tracks_f32() {
 }
 
 /// State RAM of the benchmark engine (156→128→128→≤36), weights excluded (they stay in flash).
-/// 1 KiB of it is the row-wise accumulator vector (current and σ² sum per neuron, 8 B × 128).
 #[test]
 fn state_ram_budget() {
     let f = core::mem::size_of::<Bench<f32>>();
@@ -459,5 +458,5 @@ fn state_ram_budget() {
         "Engine<_, 2, 128, 36> size: f32 {f} B, fixed {q} B; Model {} B",
         core::mem::size_of::<Model<'_>>()
     );
-    assert!(f <= 2816 && q <= 2816, "{f} {q}");
+    assert!(f <= 2048 && q <= 2048, "{f} {q}");
 }

@@ -182,37 +182,6 @@ impl<'a> LayerView<'a> {
             .map_or(0.0, word)
     }
 
-    /// Row `j` of the weights (input j → all neurons): `4·n_out` bytes of f32 or `n_out` i8 codes;
-    /// empty beyond the end.
-    #[inline(always)]
-    pub(crate) fn mu_row(&self, j: usize) -> &'a [u8] {
-        let w = match self.numeric {
-            Numeric::F32 => 4 * self.n_out,
-            Numeric::Fixed => self.n_out,
-        };
-        self.mu.get(j * w..(j + 1) * w).unwrap_or(&[])
-    }
-
-    /// Row `j` of the f32 variances (`4·n_out` bytes); empty without variances.
-    #[inline(always)]
-    pub(crate) fn var_row_f32(&self, j: usize) -> &'a [u8] {
-        let w = 4 * self.n_out;
-        self.var
-            .and_then(|v| v.get(j * w..(j + 1) * w))
-            .unwrap_or(&[])
-    }
-
-    /// Row `j` of the packed 4-bit variance codes as whole bytes (two neurons per byte, low nibble
-    /// first), available when `n_out` is even so rows start on a byte; `None` otherwise.
-    #[inline(always)]
-    pub(crate) fn var_row_packed(&self, j: usize) -> Option<&'a [u8]> {
-        if self.n_out % 2 != 0 {
-            return None;
-        }
-        let w = self.n_out / 2;
-        self.var.and_then(|v| v.get(j * w..(j + 1) * w))
-    }
-
     /// Fixed weight code `k`.
     #[inline(always)]
     pub(crate) fn code_at(&self, k: usize) -> i8 {
