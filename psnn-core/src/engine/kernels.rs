@@ -1,8 +1,7 @@
 //! One layer timestep on each numeric path, in the CORE CONTRACT's operation order.
 //!
-//! Blocked neuron-major (event-driven): for a block of B consecutive neurons (8 on the f32 path, 4 in
-//! fixed point), the B accumulators stay in registers while the active inputs j are visited in ascending
-//! order, adding the B contiguous weights `μ[j·n_out + i0 .. + B]` of row j (one bounds check per row and
+//! Blocked neuron-major (event-driven): for a block of B = 8 consecutive neurons, the B accumulators stay
+//! in registers while the active inputs j are visited in ascending order, adding the B contiguous weights `μ[j·n_out + i0 .. + B]` of row j (one bounds check per row and
 //! block) — per neuron exactly the contract's sequence `I = ((0 + μ_j1) + μ_j2) + …`. Then per neuron σ,
 //! membrane, ρ and the spike, in index order (so the random draws keep their order). No accumulator
 //! vector in RAM; a step costs `O(n_out·(1 + active))`. A point-estimate layer's σ (σ⁻¹ in fixed point)
@@ -69,8 +68,8 @@ fn word(c: &[u8]) -> f32 {
 
 /// Neurons per block on the f32 path (16 accumulators: 8 currents, 8 variance sums in FPU registers).
 const BLOCK_F32: usize = 8;
-/// Neurons per block on the fixed path (8 integer accumulators fit the Cortex-M0's low registers).
-const BLOCK_FIXED: usize = 4;
+/// Neurons per block on the fixed path (codes and σ² codes are summed in separate passes).
+const BLOCK_FIXED: usize = 8;
 
 /// Sum the `B` weights (and variances) starting at neuron `i0` over the active rows, f32.
 /// The per-row adds are written out ([`add_f32`]) so that they unroll even at `opt-level = "s"` and the
@@ -216,7 +215,7 @@ impl Potential for f32 {
 
 /// Sum the `B` weight codes (and σ² codes through `lut`) starting at neuron `i0` over the active rows.
 #[inline(always)]
-fn sum_block_fixed<const B: usize, I: Iterator<Item = usize>>(
+fn sum_block_fixed<const B: usize, I: Iterator<Item = usize> + Clone>(
     layer: &LayerView<'_>,
     lut: Option<&[u32; 16]>,
     i0: usize,
@@ -229,35 +228,48 @@ fn sum_block_fixed<const B: usize, I: Iterator<Item = usize>>(
     let var_of = |lut: &[u32; 16], c: u8| lut.get(usize::from(c & 15)).copied().unwrap_or(0);
     // Packed σ² bytes line up with the block when rows start on a byte (n_out even) and B is even.
     let packed = var.filter(|_| B % 2 == 0 && n_out % 2 == 0 && i0 % 2 == 0);
-    for j in input {
+    // Two passes (codes, then σ² codes) keep fewer values live, so the 8 accumulators stay in registers.
+    for j in input.clone() {
         let off = j * n_out + i0;
         // Code sums are exact in i32: |code| ≤ 128 and at most 2¹⁶ active inputs per step.
         if let Some(w) = mu.get(off..off + B) {
             let c = |k: usize| i32::from(w.get(k).map_or(0, |&b| b as i8));
-            if let Ok(a) = <&mut [i32; 4]>::try_from(&mut acc[..]) {
+            if let Ok(a) = <&mut [i32; 8]>::try_from(&mut acc[..]) {
                 a[0] = a[0].wrapping_add(c(0));
                 a[1] = a[1].wrapping_add(c(1));
                 a[2] = a[2].wrapping_add(c(2));
                 a[3] = a[3].wrapping_add(c(3));
+                a[4] = a[4].wrapping_add(c(4));
+                a[5] = a[5].wrapping_add(c(5));
+                a[6] = a[6].wrapping_add(c(6));
+                a[7] = a[7].wrapping_add(c(7));
             } else {
                 for (k, a) in acc.iter_mut().enumerate() {
                     *a = a.wrapping_add(c(k));
                 }
             }
         }
-        if let Some(lut) = lut {
-            let bytes = packed.and_then(|v| v.get(off / 2..off / 2 + B / 2));
-            match (bytes, <&mut [u32; 4]>::try_from(&mut vs[..])) {
-                (Some(&[b0, b1]), Ok(s)) => {
-                    s[0] = s[0].saturating_add(var_of(lut, b0));
-                    s[1] = s[1].saturating_add(var_of(lut, b0 >> 4));
-                    s[2] = s[2].saturating_add(var_of(lut, b1));
-                    s[3] = s[3].saturating_add(var_of(lut, b1 >> 4));
-                }
-                _ => {
-                    for (k, s) in vs.iter_mut().enumerate() {
-                        *s = s.saturating_add(var_of(lut, layer.var_code_at(off + k)));
-                    }
+    }
+    let Some(lut) = lut else {
+        return (acc, vs);
+    };
+    for j in input {
+        let off = j * n_out + i0;
+        let bytes = packed.and_then(|v| v.get(off / 2..off / 2 + B / 2));
+        match (bytes, <&mut [u32; 8]>::try_from(&mut vs[..])) {
+            (Some(&[b0, b1, b2, b3]), Ok(s)) => {
+                s[0] = s[0].saturating_add(var_of(lut, b0));
+                s[1] = s[1].saturating_add(var_of(lut, b0 >> 4));
+                s[2] = s[2].saturating_add(var_of(lut, b1));
+                s[3] = s[3].saturating_add(var_of(lut, b1 >> 4));
+                s[4] = s[4].saturating_add(var_of(lut, b2));
+                s[5] = s[5].saturating_add(var_of(lut, b2 >> 4));
+                s[6] = s[6].saturating_add(var_of(lut, b3));
+                s[7] = s[7].saturating_add(var_of(lut, b3 >> 4));
+            }
+            _ => {
+                for (k, s) in vs.iter_mut().enumerate() {
+                    *s = s.saturating_add(var_of(lut, layer.var_code_at(off + k)));
                 }
             }
         }

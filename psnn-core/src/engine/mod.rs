@@ -80,7 +80,7 @@ impl core::fmt::Display for StepError {
 impl core::error::Error for StepError {}
 
 /// Read-only state of one layer: potentials, the spikes of the last step, total spikes since reset.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Copy)]
 pub struct LayerState<T, const N: usize> {
     u: [T; N],
     spikes: [u8; N],
@@ -101,7 +101,7 @@ impl<T: Potential, const N: usize> LayerState<T, N> {
     }
 
     fn clear(&mut self) {
-        self.u = [T::default(); N];
+        self.u.fill(T::default());
         self.n_spikes = 0;
         self.total = 0;
     }
@@ -187,10 +187,7 @@ impl<'m, T: Potential, const L: usize, const W: usize, const C: usize> Engine<'m
         if h.n_out() > C {
             return Err(EngineError::TooWide);
         }
-        let layers = core::array::from_fn(|l| {
-            LayerState::new(model.layers().get(l).map_or(0, LayerView::n_out))
-        });
-        Ok(Engine {
+        let mut engine = Engine {
             model,
             params: T::params(model),
             head: head as u8,
@@ -198,11 +195,15 @@ impl<'m, T: Potential, const L: usize, const W: usize, const C: usize> Engine<'m
             mode,
             t: 0,
             rng: Xoshiro128PlusPlus::seed_from_u64(seed),
-            layers,
+            layers: [LayerState::new(0); L],
             head_state: LayerState::new(h.n_out()),
             counts: [0; C],
             scratch: [0; W],
-        })
+        };
+        for (state, view) in engine.layers.iter_mut().zip(model.layers()) {
+            state.n = view.n_out() as u16;
+        }
+        Ok(engine)
     }
 
     /// Clear potentials, spikes and counts and restart the random stream from `seed`.
@@ -225,7 +226,7 @@ impl<'m, T: Potential, const L: usize, const W: usize, const C: usize> Engine<'m
             return Err(EngineError::TooWide);
         }
         self.head = head as u8;
-        self.head_state = LayerState::new(h.n_out());
+        self.head_state.n = h.n_out() as u16;
         self.reset(seed);
         Ok(())
     }

@@ -24,6 +24,35 @@ const EXP_LO: f32 = -87.336_55;
 #[inline(always)]
 #[must_use]
 pub fn exp(x: f32) -> f32 {
+    // Fast path: k ∈ [−126, 127], so 2^k is one normal exponent field.
+    if x > -87.0 && x < 88.0 {
+        let (er, k) = exp_reduced(x);
+        er * f32::from_bits(((k + 127) as u32) << 23)
+    } else {
+        exp_edge(x)
+    }
+}
+
+/// `(e^r, k)` with `x = k·ln2 + r` (for `|x| < 89`).
+#[inline(always)]
+fn exp_reduced(x: f32) -> (f32, i32) {
+    // Round x·log₂e to the nearest integer with the 1.5·2²³ trick (|x·log₂e| < 2²²).
+    let kf = (x * LOG2_E + 12_582_912.0) - 12_582_912.0;
+    let k = kf as i32;
+    let r = (x - kf * LN2_HI) - kf * LN2_LO;
+    let p = 1.0 / 5040.0;
+    let p = p * r + 1.0 / 720.0;
+    let p = p * r + 1.0 / 120.0;
+    let p = p * r + 1.0 / 24.0;
+    let p = p * r + 1.0 / 6.0;
+    let p = p * r + 0.5;
+    let p = (p * r) * r + r;
+    (1.0 + p, k)
+}
+
+/// The rare arguments outside `(−87, 88)`: overflow, underflow, NaN, and the last bits of range.
+#[inline(never)]
+fn exp_edge(x: f32) -> f32 {
     if x > EXP_HI {
         return f32::INFINITY;
     }
@@ -33,50 +62,46 @@ pub fn exp(x: f32) -> f32 {
     if x.is_nan() {
         return x;
     }
-    let kf = x * LOG2_E;
-    // Round to nearest (the argument is in range, so the cast cannot saturate).
-    let k = (kf + if kf < 0.0 { -0.5 } else { 0.5 }) as i32;
-    let kf = k as f32;
-    let r = (x - kf * LN2_HI) - kf * LN2_LO;
-    let p = 1.0 / 5040.0;
-    let p = p * r + 1.0 / 720.0;
-    let p = p * r + 1.0 / 120.0;
-    let p = p * r + 1.0 / 24.0;
-    let p = p * r + 1.0 / 6.0;
-    let p = p * r + 0.5;
-    let p = (p * r) * r + r;
-    let er = 1.0 + p;
+    let (er, k) = exp_reduced(x);
     // k ∈ [−126, 128]: split off one factor 2 (or ½) so 2^(k∓1) is always a normal number.
     let (k, last) = if k > 0 { (k - 1, 2.0) } else { (k + 1, 0.5) };
     er * f32::from_bits(((k + 127) as u32) << 23) * last
 }
 
-/// `√x` in f32: reciprocal-root bit estimate, three Newton steps, then one residual correction.
+/// `√x` in f32: reciprocal-root bit estimate, two Newton steps, then one residual correction.
 ///
 /// Measured error ≤ 1 ulp (test below), exact on perfect squares of short mantissas (0.25, 4, 9 …).
 /// `√0 = 0`, `√∞ = ∞`, negative or NaN gives NaN. Subnormal inputs are rescaled first.
 #[inline(always)]
 #[must_use]
 pub fn sqrt(x: f32) -> f32 {
+    if x >= f32::MIN_POSITIVE && x < f32::INFINITY {
+        sqrt_normal(x)
+    } else {
+        sqrt_edge(x)
+    }
+}
+
+#[inline(always)]
+fn sqrt_normal(x: f32) -> f32 {
+    let half = 0.5 * x;
+    let mut r = f32::from_bits(0x5f37_5a86 - (x.to_bits() >> 1));
+    r = r * (1.5 - half * r * r);
+    r = r * (1.5 - half * r * r);
+    let y = x * r;
+    y + 0.5 * r * (x - y * y)
+}
+
+#[inline(never)]
+fn sqrt_edge(x: f32) -> f32 {
     if x.is_nan() || x < 0.0 {
         return f32::NAN;
     }
     if x == 0.0 || x == f32::INFINITY {
         return x;
     }
-    let (x, post) = if x < f32::MIN_POSITIVE {
-        (x * 16_777_216.0, 1.0 / 4096.0) // 2²⁴, √(2⁻²⁴)
-    } else {
-        (x, 1.0)
-    };
-    let half = 0.5 * x;
-    let mut r = f32::from_bits(0x5f37_5a86 - (x.to_bits() >> 1));
-    r = r * (1.5 - half * r * r);
-    r = r * (1.5 - half * r * r);
-    r = r * (1.5 - half * r * r);
-    let y = x * r;
-    let y = y + 0.5 * r * (x - y * y);
-    y * post
+    // Subnormal: scale by 2²⁴, root, scale back by 2⁻¹².
+    sqrt_normal(x * 16_777_216.0) * (1.0 / 4096.0)
 }
 
 #[cfg(test)]

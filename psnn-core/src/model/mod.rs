@@ -178,6 +178,8 @@ pub struct Model<'a> {
 
 impl<'a> Model<'a> {
     /// Decode and validate a model. Checks, in order: length, magic, version, CRC-32, body, shapes, values.
+    /// Not inlined: postcard's temporaries stay in this frame instead of the caller's.
+    #[inline(never)]
     pub fn decode(bytes: &'a [u8]) -> Result<Model<'a>, DecodeError> {
         if bytes.len() < HEADER_LEN + 4 {
             return Err(DecodeError::Truncated);
