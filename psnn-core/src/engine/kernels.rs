@@ -1,11 +1,11 @@
 //! One layer timestep on each numeric path, in the CORE CONTRACT's operation order.
 //!
 //! Blocked neuron-major (event-driven): for a block of B = 8 consecutive neurons, the B accumulators stay
-//! in registers while the active inputs j are visited in ascending order, adding the B contiguous weights `μ[j·n_out + i0 .. + B]` of row j (one bounds check per row and
-//! block) — per neuron exactly the contract's sequence `I = ((0 + μ_j1) + μ_j2) + …`. Then per neuron σ,
-//! membrane, ρ and the spike, in index order (so the random draws keep their order). No accumulator
-//! vector in RAM; a step costs `O(n_out·(1 + active))`. A point-estimate layer's σ (σ⁻¹ in fixed point)
-//! is computed once per step.
+//! in registers while the active inputs j are visited in ascending order, adding the B contiguous
+//! weights `μ[j·n_out + i0 .. + B]` of row j (one bounds check per row and block) — per neuron exactly
+//! the contract's sequence `I = ((0 + μ_j1) + μ_j2) + …`. Then per neuron σ, membrane, ρ and the spike,
+//! in index order (so the random draws keep their order). No accumulator vector in RAM; a step costs
+//! `O(n_out·(1 + active))`. A point-estimate layer's σ (σ⁻¹ in fixed point) is computed once per step.
 
 use super::Mode;
 use crate::lif::{self, fixed as q};
@@ -204,7 +204,7 @@ impl Potential for f32 {
             .fold(f32::NEG_INFINITY, f32::max);
         let mut sum = 0.0f32;
         for (o, &c) in out.iter_mut().zip(counts) {
-            *o = libm::expf(Self::logit(p, c) - m);
+            *o = lif::f32math::exp(Self::logit(p, c) - m);
             sum += *o;
         }
         for o in out.iter_mut().take(counts.len()) {

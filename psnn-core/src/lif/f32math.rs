@@ -75,7 +75,7 @@ fn exp_edge(x: f32) -> f32 {
 #[inline(always)]
 #[must_use]
 pub fn sqrt(x: f32) -> f32 {
-    if x >= f32::MIN_POSITIVE && x < f32::INFINITY {
+    if (f32::MIN_POSITIVE..f32::INFINITY).contains(&x) {
         sqrt_normal(x)
     } else {
         sqrt_edge(x)
