@@ -1,25 +1,57 @@
-//! `psnn-cli eval`: methods × seeds on the benchmark, evaluated through psnn-core; table and JSON.
+//! `psnn-cli eval`: every method of the paper × seeds on the benchmark (PSNN methods evaluated
+//! through psnn-core, f32 and fixed point), Table II, Fig. 3 and the JSON of all runs. Finished runs
+//! are cached on disk, so an interrupted eval resumes where it stopped.
 
 use std::path::PathBuf;
+use std::time::Instant;
 
-use clap::Args;
+use clap::{Args, ValueEnum};
+use psnn_train::cache::RunCache;
 use psnn_train::experiment::{self, ExperimentConfig};
 use psnn_train::methods;
+use psnn_train::report::figure::{plot_acc, MethodAcc};
 
 use crate::cmd_common::{parse_seeds, progress_bar, progress_message, DataArgs, TrainArgs};
+
+/// How much work an eval does.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Protocol {
+    /// A few minutes on 2 cores: 2 seeds, 10 epochs per task (NOT the paper's protocol).
+    Quick,
+    /// The paper's: 10 seeds, 50 epochs per task.
+    Paper,
+}
 
 /// Arguments of `eval`.
 #[derive(Args, Debug)]
 pub struct EvalCmd {
-    /// Comma-separated methods.
-    #[arg(long, default_value = "psnn-naive,psnn-vcl,psnn-jt")]
-    pub methods: String,
-    /// Seeds: `1,2,3` or `0..10`.
-    #[arg(long, default_value = "1")]
-    pub seeds: String,
-    /// Write the results as JSON here (atomically).
+    /// Comma-separated methods (default: every method of Table II).
+    #[arg(long)]
+    pub methods: Option<String>,
+    /// Protocol preset; `--seeds` and `--epochs` override its parts.
+    #[arg(long, value_enum, default_value_t = Protocol::Quick)]
+    pub protocol: Protocol,
+    /// Seeds: `1,2,3` or `0..10` (default: from the protocol).
+    #[arg(long)]
+    pub seeds: Option<String>,
+    /// Epochs per task (default: from the protocol).
+    #[arg(long)]
+    pub epochs: Option<usize>,
+    /// Folder for the JSON, the figure and the run cache.
+    #[arg(long, default_value = "results")]
+    pub out_dir: PathBuf,
+    /// Write the results as JSON here (default: OUT_DIR/eval-<protocol>.json).
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// Write Fig. 3 (ACC per method, per-seed spread) here (default: OUT_DIR/fig3-<protocol>.png).
+    #[arg(long)]
+    pub figure: Option<PathBuf>,
+    /// Recompute every run instead of reusing cached ones.
+    #[arg(long)]
+    pub no_cache: bool,
+    /// Run methods and seeds one after another instead of in parallel.
+    #[arg(long)]
+    pub sequential: bool,
     /// Evaluate with the trainer's forward pass instead of psnn-core (no fixed-point figures).
     #[arg(long)]
     pub trainer_eval: bool,
@@ -32,11 +64,23 @@ pub struct EvalCmd {
 /// Run `eval`.
 pub fn run(a: &EvalCmd) -> Result<(), String> {
     let bench = a.data.load()?;
+    let (seeds, epochs, tag) = match a.protocol {
+        Protocol::Quick => ("1,2", 10, "quick"),
+        Protocol::Paper => ("0..10", 50, "paper"),
+    };
+    let mut method = a.train.method_config();
+    method.epochs = a.epochs.unwrap_or(epochs);
+    let names: Vec<String> = match &a.methods {
+        Some(m) => m.split(',').map(|s| s.trim().to_string()).collect(),
+        None => methods::NAMES.iter().map(|s| s.to_string()).collect(),
+    };
     let cfg = ExperimentConfig {
-        methods: a.methods.split(',').map(|s| s.trim().to_string()).collect(),
-        seeds: parse_seeds(&a.seeds)?,
-        method: a.train.method_config(),
+        methods: names,
+        seeds: parse_seeds(a.seeds.as_deref().unwrap_or(seeds))?,
+        method,
         device: !a.trainer_eval,
+        cache: (!a.no_cache).then(|| RunCache::new(a.out_dir.join("cache"))),
+        parallel: !a.sequential,
     };
     let mc = &cfg.method;
     let mut total = 0u64;
@@ -46,18 +90,75 @@ pub fn run(a: &EvalCmd) -> Result<(), String> {
         total += (per * mc.epochs * cfg.seeds.len()) as u64;
     }
     eprintln!("data: {}", bench.source);
+    eprintln!(
+        "protocol: {tag} — {} seed(s), {} epochs per task, batch {}, Adam lr {}{}",
+        cfg.seeds.len(),
+        mc.epochs,
+        mc.batch_size,
+        mc.lr,
+        if a.protocol == Protocol::Quick && a.epochs.is_none() {
+            " (reduced: use --protocol paper for the paper's 10 seeds × 50 epochs)"
+        } else {
+            ""
+        }
+    );
     let pb = progress_bar(total);
-    let report = experiment::run(&bench, &cfg, &mut |m, s, p| {
+    let started = Instant::now();
+    let report = experiment::run(&bench, &cfg, &|m, s, p| {
         pb.inc(1);
         pb.set_message(progress_message(m, s, p));
     })
     .map_err(|e| e.to_string())?;
     pb.finish_and_clear();
+    let cached: usize = report
+        .methods
+        .iter()
+        .map(|m| m.runs.iter().filter(|r| r.cached).count())
+        .sum();
     print!("{}", report.table());
-    if let Some(path) = &a.json {
-        let text = serde_json::to_string_pretty(&report.to_json()).map_err(|e| e.to_string())?;
-        psnn_train::export::write_atomic(path, text.as_bytes()).map_err(|e| e.to_string())?;
-        eprintln!("wrote {}", path.display());
+    println!();
+    print!("{}", report.table_ii());
+    println!(
+        "wall time {:.1} s ({cached} of {} runs reused from the cache)",
+        started.elapsed().as_secs_f64(),
+        cfg.methods.len() * cfg.seeds.len()
+    );
+    let json = a
+        .json
+        .clone()
+        .unwrap_or_else(|| a.out_dir.join(format!("eval-{tag}.json")));
+    let mut doc = report.to_json();
+    doc["protocol"] = serde_json::json!({"name": tag, "seeds": cfg.seeds, "epochs": mc.epochs,
+        "batch": mc.batch_size, "lr": mc.lr});
+    let text = serde_json::to_string_pretty(&doc).map_err(|e| e.to_string())?;
+    psnn_train::export::write_atomic(&json, text.as_bytes()).map_err(|e| e.to_string())?;
+    eprintln!("wrote {}", json.display());
+    let fig = a
+        .figure
+        .clone()
+        .unwrap_or_else(|| a.out_dir.join(format!("fig3-{tag}.png")));
+    let bars: Vec<MethodAcc> = report
+        .methods
+        .iter()
+        .map(|m| MethodAcc {
+            method: m.name.clone(),
+            acc: m.runs.iter().filter_map(|r| r.r.acc()).collect(),
+        })
+        .filter(|m| !m.acc.is_empty())
+        .collect();
+    let title = format!(
+        "ACC per method ({} seeds, {} epochs/task) — {}",
+        cfg.seeds.len(),
+        mc.epochs,
+        if bench.source.to_string().contains("synthetic") {
+            "synthetic NeuTouch-like data"
+        } else {
+            "NeuTouch data"
+        }
+    );
+    match plot_acc(&fig, &title, &bars, (1000, 600)) {
+        Ok(()) => eprintln!("wrote {}", fig.display()),
+        Err(e) => eprintln!("warning: Fig. 3 not written: {e}"),
     }
     Ok(())
 }

@@ -117,9 +117,11 @@ pub fn run(a: &TuneCmd) -> Result<(), String> {
             seeds: parse_seeds(&a.seeds)?,
             method: mc,
             device: false,
+            cache: None,
+            parallel: true,
         };
         let t = std::time::Instant::now();
-        let report = experiment::run(&bench, &cfg, &mut |_, _, _| {}).map_err(|e| e.to_string())?;
+        let report = experiment::run(&bench, &cfg, &|_, _, _| {}).map_err(|e| e.to_string())?;
         let label: Vec<String> = point.iter().map(|(k, v)| format!("{k}={v}")).collect();
         for m in &report.methods {
             let acc = m.acc().map(|s| s.mean);

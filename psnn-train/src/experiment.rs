@@ -8,7 +8,11 @@
 use std::time::Instant;
 
 use psnn_core::model::{Model, Numeric};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
+
+use crate::cache::{code_version, RunCache, RunKey};
 
 use crate::data::{Benchmark, Sample, TaskData};
 use crate::learner::{ContinualLearner, Progress};
@@ -27,6 +31,28 @@ pub struct ExperimentConfig {
     pub method: MethodConfig,
     /// Evaluate PSNN methods through psnn-core (`true`) or the trainer's forward pass.
     pub device: bool,
+    /// Reuse finished runs from (and store new ones in) this cache.
+    pub cache: Option<RunCache>,
+    /// Run the method × seed jobs in parallel (each run is deterministic whatever the scheduling).
+    pub parallel: bool,
+}
+
+impl ExperimentConfig {
+    /// The cache key of one run on `bench`.
+    pub fn run_key(&self, name: &str, seed: u64, bench: &Benchmark) -> RunKey {
+        let tasks: Vec<String> = bench
+            .tasks
+            .iter()
+            .map(|t| format!("{}:{}/{}", t.name, t.train.len(), t.test.len()))
+            .collect();
+        RunKey {
+            method: name.to_string(),
+            seed,
+            config: format!("{} device={}", self.method.fingerprint(name), self.device),
+            data: format!("{} [{}]", bench.source, tasks.join(",")),
+            code: code_version(),
+        }
+    }
 }
 
 /// Why an experiment could not run.
@@ -50,7 +76,7 @@ impl std::fmt::Display for ExperimentError {
 impl std::error::Error for ExperimentError {}
 
 /// One run (one method, one seed).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Run {
     /// The seed.
     pub seed: u64,
@@ -62,6 +88,11 @@ pub struct Run {
     pub train_secs: Vec<f64>,
     /// Sizes of the final f32 and fixed-point model files.
     pub model_bytes: Option<(usize, usize)>,
+    /// Trunk parameters (the paper's #Params) and head parameters of the final model.
+    pub params: (usize, usize),
+    /// Whether this run came from the cache rather than being computed now.
+    #[serde(skip)]
+    pub cached: bool,
 }
 
 /// All runs of one method.
@@ -188,7 +219,7 @@ pub fn run_one(
     bench: &Benchmark,
     cfg: &ExperimentConfig,
     progress: &mut dyn FnMut(&Progress),
-) -> Result<(Run, usize, usize), ExperimentError> {
+) -> Result<Run, ExperimentError> {
     let mut learner = methods::build(name, &cfg.method, seed).map_err(ExperimentError::Method)?;
     let tasks = &bench.tasks;
     let n = tasks.len();
@@ -230,31 +261,63 @@ pub fn run_one(
         r_fixed: has_fixed.then(|| matrix(rows_fixed)),
         train_secs,
         model_bytes,
+        params: (learner.trunk_params(), learner.head_params()),
+        cached: false,
     };
-    Ok((run, learner.trunk_params(), learner.head_params()))
+    Ok(run)
 }
 
-/// Run every method × seed. `progress(method, seed, p)` reports training progress.
+/// Run every method × seed: cached runs are reused, the others computed (in parallel when
+/// `cfg.parallel`) and stored in the cache as soon as each finishes, so an interrupted experiment
+/// loses only the runs in flight. `progress(method, seed, p)` reports training progress.
 pub fn run(
     bench: &Benchmark,
     cfg: &ExperimentConfig,
-    progress: &mut dyn FnMut(&str, u64, &Progress),
+    progress: &(dyn Fn(&str, u64, &Progress) + Sync),
 ) -> Result<Report, ExperimentError> {
-    let mut methods_out = Vec::new();
     for name in &cfg.methods {
-        let mut res = MethodResult {
+        methods::build(name, &cfg.method, 0).map_err(ExperimentError::Method)?;
+    }
+    let jobs: Vec<(usize, &String, u64)> = cfg
+        .methods
+        .iter()
+        .enumerate()
+        .flat_map(|(i, m)| cfg.seeds.iter().map(move |&s| (i, m, s)))
+        .collect();
+    let one = |&(_, name, seed): &(usize, &String, u64)| -> Result<Run, ExperimentError> {
+        let key = cfg.run_key(name, seed, bench);
+        if let Some(mut r) = cfg.cache.as_ref().and_then(|c| c.get::<Run>(&key)) {
+            r.cached = true;
+            return Ok(r);
+        }
+        let r = run_one(name, seed, bench, cfg, &mut |p| progress(name, seed, p))?;
+        if let Some(c) = &cfg.cache {
+            c.put(&key, &r).map_err(|e| {
+                ExperimentError::Device(format!("cache {}: {e}", c.dir().display()))
+            })?;
+        }
+        Ok(r)
+    };
+    let results: Vec<Result<Run, ExperimentError>> = if cfg.parallel {
+        jobs.par_iter().map(one).collect()
+    } else {
+        jobs.iter().map(one).collect()
+    };
+    let mut methods_out: Vec<MethodResult> = cfg
+        .methods
+        .iter()
+        .map(|name| MethodResult {
             name: name.clone(),
             params: 0,
             head_params: 0,
             runs: Vec::new(),
-        };
-        for &seed in &cfg.seeds {
-            let (run, p, h) = run_one(name, seed, bench, cfg, &mut |p| progress(name, seed, p))?;
-            res.params = p;
-            res.head_params = h;
-            res.runs.push(run);
-        }
-        methods_out.push(res);
+        })
+        .collect();
+    for ((i, _, _), r) in jobs.iter().zip(results) {
+        let r = r?;
+        let m = &mut methods_out[*i];
+        (m.params, m.head_params) = r.params;
+        m.runs.push(r);
     }
     Ok(Report {
         data: bench.source.to_string(),
@@ -318,6 +381,47 @@ impl Report {
             );
         }
         json!({"data": self.data, "methods": methods})
+    }
+
+    /// The paper's Table II: #Params (trunk, millions), ACC (%) mean ± SEM, BWT (Eq. 9) mean ± SEM,
+    /// grouped into lower bounds, CL methods and upper bounds; N/A where a metric does not apply.
+    pub fn table_ii(&self) -> String {
+        let seeds = self.methods.iter().map(|m| m.runs.len()).max().unwrap_or(0);
+        let mut out = format!(
+            "Table II — {seeds} seed(s), mean ± SEM; data: {}\n",
+            self.data
+        );
+        out += &format!(
+            "{:<13} {:<11} {:>8}  {:>15}  {:>15}\n",
+            "", "Method", "#Params", "ACC (%)", "BWT (Eq. 9)"
+        );
+        let mut last_group = "";
+        for m in &self.methods {
+            let group = methods::group(&m.name);
+            let label = if group != last_group { group } else { "" };
+            last_group = group;
+            let acc = match m.acc() {
+                Some(s) if s.sem.is_finite() => {
+                    format!("{:.2} ± {:.2}", 100.0 * s.mean, 100.0 * s.sem)
+                }
+                Some(s) => format!("{:.2}", 100.0 * s.mean),
+                None => "N/A".into(),
+            };
+            let bwt = match m.bwt() {
+                Some(s) if s.sem.is_finite() => format!("{:+.2} ± {:.2}", s.mean, s.sem),
+                Some(s) => format!("{:+.2}", s.mean),
+                None => "N/A".into(),
+            };
+            out += &format!(
+                "{:<13} {:<11} {:>7.3}M  {:>15}  {:>15}\n",
+                label,
+                m.name.to_uppercase(),
+                m.params as f64 / 1e6,
+                acc,
+                bwt
+            );
+        }
+        out
     }
 
     /// A human-readable table (one line per method) plus each run's final accuracy row.
@@ -399,11 +503,16 @@ mod tests {
                 ..MethodConfig::default()
             },
             device: true,
+            cache: None,
+            parallel: true,
         };
-        let mut reports = 0;
-        let rep = run(&bench, &cfg, &mut |_, _, _| reports += 1).unwrap();
+        let reports = std::sync::atomic::AtomicUsize::new(0);
+        let rep = run(&bench, &cfg, &|_, _, _| {
+            reports.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        })
+        .unwrap();
         assert_eq!(
-            reports,
+            reports.into_inner(),
             2 * 3 + 2,
             "one report per epoch: 3 tasks sequential, 1 joint, × 2 seeds"
         );
@@ -425,12 +534,59 @@ mod tests {
         );
         // The f32 device engine reproduces the trainer's own predictions exactly.
         cfg.device = false;
-        let rep2 = run(&bench, &cfg, &mut |_, _, _| {}).unwrap();
+        cfg.parallel = false;
+        let rep2 = run(&bench, &cfg, &|_, _, _| {}).unwrap();
         for (a, b) in rep.methods.iter().zip(&rep2.methods) {
             for (ra, rb) in a.runs.iter().zip(&b.runs) {
                 assert_eq!(ra.r.rows, rb.r.rows, "{}", a.name);
             }
         }
         assert!(rep.table().contains("psnn-naive"));
+        let t2 = rep.table_ii();
+        assert!(t2.contains("Lower Bounds") && t2.contains("Upper Bounds") && t2.contains("N/A"));
+    }
+
+    #[test]
+    fn finished_runs_are_reused_from_the_cache_only_for_the_same_configuration() {
+        let bench = generate(&SyntheticConfig {
+            seed: 2,
+            per_class: Some(2),
+            n_steps: 20,
+            ..SyntheticConfig::default()
+        });
+        let dir = std::env::temp_dir().join(format!("psnn-exp-cache-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut cfg = ExperimentConfig {
+            methods: vec!["psnn-naive".into()],
+            seeds: vec![3],
+            method: MethodConfig {
+                epochs: 1,
+                ..MethodConfig::default()
+            },
+            device: true,
+            cache: Some(RunCache::new(&dir)),
+            parallel: false,
+        };
+        let first = run(&bench, &cfg, &|_, _, _| {}).unwrap();
+        assert!(!first.methods[0].runs[0].cached);
+        let trained = std::sync::atomic::AtomicUsize::new(0);
+        let count = |_: &str, _: u64, _: &Progress| {
+            trained.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        };
+        let again = run(&bench, &cfg, &count).unwrap();
+        let (a, b) = (&first.methods[0].runs[0], &again.methods[0].runs[0]);
+        assert!(b.cached && a.r == b.r && a.params == b.params);
+        assert_eq!(
+            trained.load(std::sync::atomic::Ordering::Relaxed),
+            0,
+            "nothing retrained"
+        );
+        cfg.method.epochs = 2;
+        let other = run(&bench, &cfg, &count).unwrap();
+        assert!(
+            !other.methods[0].runs[0].cached,
+            "a changed configuration is recomputed"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

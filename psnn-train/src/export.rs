@@ -68,6 +68,9 @@ pub fn encode_network(net: &Network, numeric: Numeric) -> Result<Vec<u8>, Export
 
 /// Write `bytes` to `path` atomically (sibling temporary file, then rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ExportError> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)?;
+    }
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(format!(".tmp{}", std::process::id()));
     let tmp = std::path::PathBuf::from(tmp);

@@ -1,12 +1,35 @@
 //! The method registry: command-line name → a fresh [`ContinualLearner`].
 //!
-//! New families (the ANN baselines) add their names to [`NAMES`] and a match arm to [`build`].
+//! Two families: the PSNN methods (`psnn::`) and the ANN (FC + LSTM) baselines (`ann::`).
 
+use crate::ann::AnnConfig;
 use crate::learner::ContinualLearner;
 use crate::psnn::{PsnnConfig, PsnnJoint, PsnnNaive, PsnnVcl};
 
-/// Every method name [`build`] knows, in the order of the paper's Table II.
-pub const NAMES: &[&str] = &["psnn-naive", "psnn-vcl", "psnn-jt"];
+/// Every method name [`build`] knows, in the order of the paper's Table II (lower bounds, CL
+/// methods, upper bounds).
+pub const NAMES: &[&str] = &[
+    "ann-naive",
+    "psnn-naive",
+    "ann-ewc",
+    "ann-si",
+    "ann-lwf",
+    "ann-vcl",
+    "psnn-vcl",
+    "ann-jt",
+    "psnn-jt",
+];
+
+/// Table II's group of a method: `Lower Bounds`, `CL Methods` or `Upper Bounds`.
+pub fn group(name: &str) -> &'static str {
+    if name.ends_with("-naive") {
+        "Lower Bounds"
+    } else if name.ends_with("-jt") {
+        "Upper Bounds"
+    } else {
+        "CL Methods"
+    }
+}
 
 /// Settings shared by all methods (the protocol's) plus each family's own.
 #[derive(Clone, Debug, PartialEq)]
@@ -20,6 +43,8 @@ pub struct MethodConfig {
     /// PSNN / PSNN-VCL hyper-parameters (its `epochs`, `batch_size` and `adam.lr` are overridden by
     /// the three protocol fields above).
     pub psnn: PsnnConfig,
+    /// ANN baseline hyper-parameters (its `epochs`, `batch` and `lr` are overridden likewise).
+    pub ann: AnnConfig,
 }
 
 impl Default for MethodConfig {
@@ -29,6 +54,7 @@ impl Default for MethodConfig {
             batch_size: 20,
             lr: 1e-3,
             psnn: PsnnConfig::default(),
+            ann: AnnConfig::default(),
         }
     }
 }
@@ -41,6 +67,25 @@ impl MethodConfig {
         c.batch_size = self.batch_size;
         c.adam.lr = self.lr;
         c
+    }
+
+    /// The ANN configuration with the protocol fields applied.
+    pub fn ann_config(&self) -> AnnConfig {
+        let mut c = self.ann.clone();
+        c.epochs = self.epochs;
+        c.batch = self.batch_size;
+        c.lr = self.lr;
+        c
+    }
+
+    /// Everything that determines a run of `name` (for the run cache): the protocol and that
+    /// method family's own settings.
+    pub fn fingerprint(&self, name: &str) -> String {
+        if name.starts_with("ann-") {
+            format!("{:?}", self.ann_config())
+        } else {
+            format!("{:?}", self.psnn_config())
+        }
     }
 }
 
@@ -71,7 +116,8 @@ pub fn build(
         "psnn-naive" => Box::new(PsnnNaive::new(cfg.psnn_config(), seed)),
         "psnn-jt" => Box::new(PsnnJoint::new(cfg.psnn_config(), seed)),
         "psnn-vcl" => Box::new(PsnnVcl::new(cfg.psnn_config(), seed)),
-        _ => return Err(UnknownMethod(name.to_string())),
+        _ => crate::ann::build_learner(name, &cfg.ann_config(), seed)
+            .ok_or_else(|| UnknownMethod(name.to_string()))?,
     })
 }
 
@@ -97,5 +143,10 @@ mod tests {
         assert_eq!(build("psnn-naive", &c, 1).unwrap().trunk_params(), 36_352);
         assert_eq!(build("psnn-jt", &c, 1).unwrap().trunk_params(), 36_352);
         assert_eq!(build("psnn-vcl", &c, 1).unwrap().trunk_params(), 72_704);
+        // The paper's 0.152 M / 0.304 M for the FC + LSTM trunk.
+        let ann = build("ann-naive", &c, 1).unwrap().trunk_params();
+        assert_eq!((ann as f64 / 1e6 * 1000.0).round() / 1000.0, 0.152, "{ann}");
+        let vcl = build("ann-vcl", &c, 1).unwrap().trunk_params();
+        assert_eq!(vcl, 2 * ann);
     }
 }

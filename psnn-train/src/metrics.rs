@@ -14,10 +14,10 @@
 //!   `max_{i<T−1} R[i][j] − R[T-1][j]`
 //!   (the maximum runs over every row before the last, as in those definitions).
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Accuracies of one run of the protocol.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AccuracyMatrix {
     /// Task names in training order.
     pub tasks: Vec<String>,
