@@ -1,9 +1,15 @@
 #!/usr/bin/env bash
 # The project's one test command (README): lints, host tests, no_std cross builds, and the 32-bit ARM
-# and big-endian PowerPC cross tests under qemu-user. Toolchain setup is in .ci/run (see embedded-recipe.md).
+# and big-endian PowerPC cross tests under qemu-user. Toolchain setup: scripts/setup.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export CARGO_BUILD_JOBS="${CARGO_BUILD_JOBS:-2}"
+
+echo "== setup (installs only what is missing)"
+bash scripts/setup.sh
+
+# The Fig. 3 drawing test must not skip for want of a font (setup installs one).
+export PSNN_REQUIRE_FONT=1
 
 echo "== fmt"
 cargo fmt --all -- --check

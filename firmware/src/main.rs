@@ -46,18 +46,27 @@ fn fail(what: &str, err: &dyn core::fmt::Display) -> ! {
 
 #[entry]
 fn main() -> ! {
+    // Model view and engine live in statics (RAM .bss), not in main's frame: the stack then holds
+    // only transients, and the RAM budget is visible in the link map.
     let model = match Model::decode(MODEL) {
         Ok(m) => m,
         Err(e) => fail("model", &e),
     };
+    let Some(model) = cortex_m::singleton!(: Model<'static> = model) else {
+        fail("model", &"already taken")
+    };
+    let model: &'static Model<'static> = model;
     let after_decode = stack::peak_bytes();
     let vectors = match Vectors::parse(VECTORS) {
         Ok(v) => v,
         Err(e) => fail("vectors", &e),
     };
-    let mut net: Net<'_> = match Engine::new(&model, 0, Mode::Stochastic, 0) {
+    let net: Net<'static> = match Engine::new(model, 0, Mode::Stochastic, 0) {
         Ok(n) => n,
         Err(e) => fail("engine", &e),
+    };
+    let Some(net) = cortex_m::singleton!(: Net<'static> = net) else {
+        fail("engine", &"already taken")
     };
     let after_setup = stack::peak_bytes();
     println!(
@@ -67,7 +76,7 @@ fn main() -> ! {
         model.heads().len(),
         vectors.len()
     );
-    let mut buf = [0u16; 256];
+    let mut buf = [0u16; 156];
     for (i, w) in vectors.iter().enumerate() {
         for (mode, tag) in [(Mode::Stochastic, "S"), (Mode::Deterministic, "D")] {
             if let Err(e) = net.select_head(usize::from(w.task), u64::from(w.seed)) {
@@ -78,7 +87,10 @@ fn main() -> ! {
             psnn_mark_begin(i as u32);
             for ch in w.steps() {
                 n_in += ch.len() as u32;
-                let n = ch.len().min(buf.len());
+                if ch.len() > buf.len() {
+                    fail("step", &"more active channels than inputs");
+                }
+                let n = ch.len();
                 for (d, &c) in buf.iter_mut().zip(ch) {
                     *d = u16::from(c);
                 }

@@ -51,9 +51,9 @@ impl DataArgs {
 /// Protocol settings and PSNN hyper-parameters (defaults: the documented working configuration).
 #[derive(Args, Debug, Clone)]
 pub struct TrainArgs {
-    /// Epochs per task (paper: 50).
-    #[arg(long, default_value_t = 50)]
-    pub epochs: usize,
+    /// Epochs per task (default: the paper's 50; `eval`: its protocol's).
+    #[arg(long)]
+    pub epochs: Option<usize>,
     /// Mini-batch size (paper: 20).
     #[arg(long, default_value_t = 20)]
     pub batch_size: usize,
@@ -93,7 +93,7 @@ impl TrainArgs {
     /// The method configuration these flags describe.
     pub fn method_config(&self) -> MethodConfig {
         let mut c = MethodConfig {
-            epochs: self.epochs,
+            epochs: self.epochs.unwrap_or(50),
             batch_size: self.batch_size,
             lr: self.lr,
             ..MethodConfig::default()

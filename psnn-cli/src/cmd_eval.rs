@@ -34,9 +34,6 @@ pub struct EvalCmd {
     /// Seeds: `1,2,3` or `0..10` (default: from the protocol).
     #[arg(long)]
     pub seeds: Option<String>,
-    /// Epochs per task (default: from the protocol).
-    #[arg(long)]
-    pub epochs: Option<usize>,
     /// Folder for the JSON, the figure and the run cache.
     #[arg(long, default_value = "results")]
     pub out_dir: PathBuf,
@@ -69,7 +66,7 @@ pub fn run(a: &EvalCmd) -> Result<(), String> {
         Protocol::Paper => ("0..10", 50, "paper"),
     };
     let mut method = a.train.method_config();
-    method.epochs = a.epochs.unwrap_or(epochs);
+    method.epochs = a.train.epochs.unwrap_or(epochs);
     let names: Vec<String> = match &a.methods {
         Some(m) => m.split(',').map(|s| s.trim().to_string()).collect(),
         None => methods::NAMES.iter().map(|s| s.to_string()).collect(),
@@ -96,7 +93,7 @@ pub fn run(a: &EvalCmd) -> Result<(), String> {
         mc.epochs,
         mc.batch_size,
         mc.lr,
-        if a.protocol == Protocol::Quick && a.epochs.is_none() {
+        if a.protocol == Protocol::Quick && a.train.epochs.is_none() {
             " (reduced: use --protocol paper for the paper's 10 seeds × 50 epochs)"
         } else {
             ""

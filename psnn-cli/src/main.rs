@@ -5,6 +5,7 @@ mod cmd_bench;
 mod cmd_common;
 mod cmd_data;
 mod cmd_eval;
+mod cmd_firmware;
 mod cmd_train;
 mod cmd_tune;
 mod cmd_tune_ann;
@@ -28,6 +29,8 @@ enum Command {
     Train(cmd_train::TrainCmd),
     /// Train methods × seeds and evaluate them through psnn-core (f32 and fixed point).
     Eval(cmd_eval::EvalCmd),
+    /// Write the firmware's embedded model, test windows and expected output (firmware/assets).
+    ExportFirmware(cmd_firmware::ExportFirmwareCmd),
     /// Grid-search PSNN hyper-parameters on a validation carve-out of the training data.
     Tune(cmd_tune::TuneCmd),
     /// Time the training of one method (s/epoch per task, total, peak memory).
@@ -46,6 +49,7 @@ fn main() {
         Command::Version => println!("psnn-cli {}", env!("CARGO_PKG_VERSION")),
         Command::Train(a) => exit_on_error(cmd_train::run(&a)),
         Command::Eval(a) => exit_on_error(cmd_eval::run(&a)),
+        Command::ExportFirmware(a) => exit_on_error(cmd_firmware::run(&a)),
         Command::Tune(a) => exit_on_error(cmd_tune::run(&a)),
         Command::Bench(a) => exit_on_error(cmd_bench::run(&a)),
         Command::GenData(a) => exit_on_error(cmd_data::gen_data(&a)),

@@ -224,6 +224,11 @@ mod tests {
     #[test]
     fn draws_a_png_file_atomically() {
         if ensure_font().is_err() {
+            // scripts/test.sh installs a font and sets this: there the check must really run.
+            assert!(
+                std::env::var_os("PSNN_REQUIRE_FONT").is_none(),
+                "no TrueType font found but PSNN_REQUIRE_FONT is set"
+            );
             eprintln!("no font on this machine: skipping the drawing check");
             return;
         }
