@@ -46,27 +46,18 @@ fn fail(what: &str, err: &dyn core::fmt::Display) -> ! {
 
 #[entry]
 fn main() -> ! {
-    // Model view and engine live in statics (RAM .bss), not in main's frame: the stack then holds
-    // only transients, and the RAM budget is visible in the link map.
     let model = match Model::decode(MODEL) {
         Ok(m) => m,
         Err(e) => fail("model", &e),
     };
-    let Some(model) = cortex_m::singleton!(: Model<'static> = model) else {
-        fail("model", &"already taken")
-    };
-    let model: &'static Model<'static> = model;
     let after_decode = stack::peak_bytes();
     let vectors = match Vectors::parse(VECTORS) {
         Ok(v) => v,
         Err(e) => fail("vectors", &e),
     };
-    let net: Net<'static> = match Engine::new(model, 0, Mode::Stochastic, 0) {
+    let mut net: Net<'_> = match Engine::new(&model, 0, Mode::Stochastic, 0) {
         Ok(n) => n,
         Err(e) => fail("engine", &e),
-    };
-    let Some(net) = cortex_m::singleton!(: Net<'static> = net) else {
-        fail("engine", &"already taken")
     };
     let after_setup = stack::peak_bytes();
     println!(
