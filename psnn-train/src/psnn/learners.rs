@@ -132,28 +132,20 @@ impl ContinualLearner for PsnnNaive {
     }
 }
 
-/// PSNN-JT (multi-task upper bound).
+/// PSNN-JT (multi-task upper bound): the point-estimate PSNN of [`PsnnNaive`], trained once on the
+/// union of all tasks (each batch from the union, each sample's loss through its own head).
 #[derive(Clone, Debug)]
 pub struct PsnnJoint {
-    /// Hyper-parameters.
-    pub cfg: PsnnConfig,
-    /// The network.
-    pub net: Network,
-    seed: u64,
+    /// The network and its hyper-parameters (shared with PSNN-NAIVE: only the data schedule differs).
+    pub inner: PsnnNaive,
 }
 
 impl PsnnJoint {
     /// A fresh point-estimate PSNN for joint training.
     pub fn new(cfg: PsnnConfig, seed: u64) -> Self {
-        let net = Network::new(
-            cfg.neuron(),
-            N_CHANNELS,
-            &cfg.hidden,
-            cfg.init_gain,
-            None,
-            seed,
-        );
-        Self { cfg, net, seed }
+        Self {
+            inner: PsnnNaive::new(cfg, seed),
+        }
     }
 }
 
@@ -163,61 +155,35 @@ impl ContinualLearner for PsnnJoint {
     }
     fn learn_task(&mut self, task_id: usize, task: &TaskData, progress: &mut dyn FnMut(&Progress)) {
         // Called only by runners that ignore `is_joint`: a single task is its own union.
-        ensure_head(
-            &mut self.net,
-            task_id,
-            task.n_classes,
-            &self.cfg,
-            self.seed,
-            false,
-        );
-        let it = items(task, task_id);
-        trainer::fit(
-            &mut self.net,
-            &it,
-            &[task_id],
-            &self.cfg,
-            None,
-            self.seed,
-            task_id,
-            progress,
-        );
+        self.inner.learn_task(task_id, task, progress);
     }
     fn is_joint(&self) -> bool {
         true
     }
     fn learn_joint(&mut self, tasks: &[TaskData], progress: &mut dyn FnMut(&Progress)) {
+        let PsnnNaive { cfg, net, seed } = &mut self.inner;
         let mut all = Vec::new();
         for (k, t) in tasks.iter().enumerate() {
-            ensure_head(&mut self.net, k, t.n_classes, &self.cfg, self.seed, false);
+            ensure_head(net, k, t.n_classes, cfg, *seed, false);
             all.extend(items(t, k));
         }
         let heads: Vec<usize> = (0..tasks.len()).collect();
-        trainer::fit(
-            &mut self.net,
-            &all,
-            &heads,
-            &self.cfg,
-            None,
-            self.seed,
-            0,
-            progress,
-        );
+        trainer::fit(net, &all, &heads, cfg, None, *seed, 0, progress);
     }
     fn predict(&self, task_id: usize, samples: &[Sample]) -> Vec<u16> {
-        predict_or_untrained(&self.net, task_id, samples, &self.cfg, self.seed)
+        self.inner.predict(task_id, samples)
     }
     fn trunk_params(&self) -> usize {
-        self.net.trunk_params()
+        self.inner.trunk_params()
     }
     fn head_params(&self) -> usize {
-        self.net.head_params()
+        self.inner.head_params()
     }
     fn psnn_network(&self) -> Option<&Network> {
-        Some(&self.net)
+        self.inner.psnn_network()
     }
     fn psnn_eval_mode(&self) -> Option<super::EvalMode> {
-        Some(self.cfg.eval)
+        self.inner.psnn_eval_mode()
     }
 }
 
