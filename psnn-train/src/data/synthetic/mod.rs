@@ -16,64 +16,87 @@
 //! # What it simulates
 //! Two 39-taxel pads on a staggered 2-D grid, per-taxel gains spatially clustered with an 80× max/min
 //! spread before saturation ([`sensor`]). A grasp: silence, contact at bin ≈ 80–106 (class mean,
-//! ±5 bins jitter), a squeeze burst whose length grows with softness, decay (longer for heavier
-//! content), hold events, and a second-finger contact that lags the first by 1 + 10 × fill (bins).
-//! Containers: the container gives the contact map (bottle band, short tuna can, flat carton
+//! ±3.5 bins jitter at difficulty 1), a squeeze burst whose length grows with softness, decay (longer
+//! for heavier content), hold events, and a second-finger contact that lags the first by 1 + 10 × fill
+//! (bins). Containers: the container gives the contact map (bottle band, short tuna can, flat carton
 //! face, wide coffee can) and the loudness (the soft carton ≈ 2–4× the events of the rigid ones);
-//! the fill level acts weakly on counts (hold rate, and on soft walls a stiffer region below the
-//! liquid line) and mostly in time (second-contact lag, decay, phase-locked slosh pushes whose
-//! period shortens with depth). Objects: a 4 (patch kind) × 3 × 3 (position) design with random
-//! size, angle, stiffness, loudness (some almost silent) and mass. Slip (1 ms bins): a held brick,
-//! then either a short symmetric stick-slip shear burst on the rim (stable) or a growing,
-//! torque-induced shear strongest on one finger, sweeping inward from the far rim (rotate).
-//! Trial-to-trial jitter of timing, placement, size, gain and session drift, background noise
-//! ([`SyntheticConfig::difficulty`] scales all of it), polarity-1 : polarity-0 ≈ 1.8–1.9.
+//! the fill level acts on counts (the gripper squeezes a heavier container harder: a burst 1.6× louder
+//! full than empty and a slightly wider patch; hold rate; the wall is stiffer below the liquid line, most on the soft
+//! carton) and in time (second-contact lag, decay, phase-locked slosh pushes whose period shortens
+//! with depth). Objects: a 4 (patch kind) × 3 × 3 (position) design with random size, angle,
+//! stiffness, loudness (some almost silent) and mass. Slip (1 ms bins): a held brick, then either a
+//! short symmetric stick-slip shear burst on the rim (stable) or a growing, torque-induced shear
+//! strongest on one finger, sweeping inward from the far rim (rotate). Trial-to-trial jitter of
+//! timing, placement, size, gain and session drift, background noise
+//! ([`SyntheticConfig::difficulty`] scales all of it, see [`JITTER_AT_DIFFICULTY_1`]),
+//! polarity-1 : polarity-0 ≈ 1.7–1.9.
 //!
 //! # Measured (seed 0, difficulty 1; `psnn-cli data-stats --probe`)
 //! | | Container | Object | Slip | real data (reference) |
 //! |---|---|---|---|---|
-//! | density | 4.7 % | 2.9 % | 1.9 % | ≈ 7.5 % (v0 containers, first 150 bins); 2–13 % overall |
+//! | density | 4.9 % | 2.9 % | 1.9 % | ≈ 7.5 % (v0 containers, first 150 bins); 2–13 % overall |
 //! | active/bin before contact (bins 0–60) | 0.2 | 0.2 | — | silent |
-//! | onset bin (≥ 10 active), mean (range) | 89 (67–109) | 95 (71–126) | 49 ms (17–78) | ≈ 75–110 |
-//! | burst peak, active/bin (onset-aligned) | 42 | 31 | 11 | ≈ 30–48 |
-//! | bins ≥ 30 active in the 40 after onset | 11.5 | 9.2 | 0 | ≈ 10–25 |
-//! | active/bin 30–45 bins after onset | 8.0 | 4.2 | 3.5 | ≈ 0–8 |
-//! | polarity 1 : 0 | 1.88 | 1.83 | 1.78 | ≈ 2 |
-//! | per-taxel spikes p95/p5 | 9.9× | 8.0× | 46× | ≈ 15× |
+//! | onset bin (≥ 10 active), mean (range) | 89 (71–108) | 95 (74–126) | 50 ms (22–144) | ≈ 75–110 |
+//! | burst peak, active/bin (onset-aligned) | 42 | 33 | 11 | ≈ 30–48 |
+//! | bins ≥ 30 active in the 40 after onset | 12.1 | 9.4 | 0 | ≈ 10–25 |
+//! | active/bin 30–45 bins after onset | 9.5 | 4.2 | 3.5 | ≈ 0–8 |
+//! | polarity 1 : 0 | 1.77 | 1.85 | 1.80 | ≈ 2 |
+//! | per-taxel spikes p95/p5 | 12× | 10× | 77× | ≈ 15× |
 //!
 //! Matching the per-bin profile (silent until ≈ bin 90, a 10–25-bin burst, 0–8/bin after) caps the
 //! density of the first 150 bins at ≈ 5 %: the reference's 7.5 % comes from single-finger v0
-//! recordings and cannot hold together with that profile. 194 of the 900 Object samples (mostly
+//! recordings and cannot hold together with that profile. 191 of the 900 Object samples (mostly
 //! the quietest objects) never reach 10 active entries in a bin.
 //!
-//! Calibration probes (multinomial logistic regression, [`crate::probe`]; trained on 80 % of each
+//! ## Calibration (2026-12-14)
+//! The first calibration matched the jitter amplitudes to the real data's spread and used the
+//! linear probes below alone; once the trainers existed, jointly trained nets reached only
+//! ≈ 68 % on Container and ≈ 80 % on Object (PSNN-JT, validation), far below the 90–97 % a joint
+//! model reaches on the real recordings. The fill level was nearly invisible on the rigid cans.
+//! Two changes fixed that: fill cues on every container (grip force grows with the content's
+//! weight; a liquid-backed metal wall gives less than an unbacked one, if less than the carton's),
+//! and all jitter × 0.7 at difficulty 1 ([`JITTER_AT_DIFFICULTY_1`]). PSNN-JT after 50 epochs
+//! (`psnn-cli tune --methods psnn-jt [--data-seed S]`, validation carve-out, run seed 1; the
+//! intermediate rows had a burst × (1 + 0.4·fill) grip cue, the final one × (0.8 + 0.5·fill)):
+//!
+//! | generator | Container | Object | Slip | ACC |
+//! |---|---|---|---|---|
+//! | old, difficulty 1 | 68 % | 79 % | 100 % | 82.5 % |
+//! | new cues, jitter × 1.0 | 80.0 % | 77.1 % | 93.8 % | 83.6 % |
+//! | new cues, jitter × 0.75 | 85.0 % | 89.6 % | 93.8 % | 89.4 % |
+//! | **new cues, jitter × 0.7 = difficulty 1, seed 0** | 88.3 % | 91.0 % | 100 % | 93.1 % |
+//! | same, generator seed 1 | 90.0 % | 87.5 % | 87.5 % | 88.3 % |
+//!
+//! The FC+LSTM ANN-JT (`psnn-cli tune-ann --methods ann-jt --epochs 50`, seed 0) reached 94.0 %
+//! (96 / 86 / 100 %) with the intermediate cue; the full comparison is in the README.
+//!
+//! Linear probes (multinomial logistic regression, [`crate::probe`]; trained on 80 % of each
 //! training split, accuracy on the other 20 %, test splits untouched):
 //!
 //! | features | Container | Object | Slip |
 //! |---|---|---|---|
-//! | per-channel spike counts, seeds 0 / 1 / 2 | 60.0 / 60.8 / 56.7 % | 73.6 / 77.1 / 74.3 % | 75.0 / 75.0 / 87.5 % |
-//! | counts + onset-aligned activity per (pad, polarity), seeds 0 / 1 / 2 | 85.8 / 78.3 / 77.5 % | 84.7 / 82.6 / 80.6 % | 93.8 / 81.2 / 87.5 % |
-//! | counts, difficulty 0.5 / 2 (seed 0) | 75.0 / 40.0 % | 97.2 / 25.0 % | 93.8 / 50.0 % |
+//! | per-channel spike counts, seeds 0 / 1 / 2 | 89.2 / 88.3 / 88.3 % | 91.7 / 86.8 / 88.2 % | 87.5 / 81.2 / 100 % |
+//! | counts + onset-aligned activity per (pad, polarity), seeds 0 / 1 / 2 | 98.3 / 95.8 / 95.8 % | 93.1 / 88.2 / 91.7 % | 93.8 / 93.8 / 93.8 % |
+//! | counts, difficulty 0.5 / 2 (seed 0) | 91.7 / 74.2 % | 100 / 50.0 % | 100 / 68.8 % |
 //!
-//! Container identity is ≈ 100 % for the count probe; its errors are fill levels of the rigid cans
-//! (≈ chance) and, less, of the soft containers. The temporal cues lift the onset-aligned probe,
-//! which is a lower bound of what a temporal network can use. Slip validation sets have 16 samples
-//! (±10 %).
+//! Container identity was ≈ 100 % for the count probe in the first calibration, its errors fill
+//! levels; the fill cues added since are weaker than the identity cues. The temporal cues
+//! (second-contact lag, slosh, decay) lift the onset-aligned probe, which is a lower bound of what a
+//! temporal network can use. Slip validation sets have 16 samples (±10 %).
 //!
 //! Forgetting check with a non-spiking stand-in ([`crate::probe::mlp`]: shared 64-unit ReLU trunk
 //! on the onset-aligned features, one head per task, 30 epochs per task, batch 20, Adam 1e-3;
-//! validation splits; `psnn-cli data-stats --mlp`), seeds 0 / 1 / 2:
+//! validation splits; `psnn-cli data-stats --mlp`), seed 0:
 //!
 //! | | Container | Object | Slip |
 //! |---|---|---|---|
-//! | right after learning the task | 90.8 / 82.5 / 80.8 % | 85.4 / 79.2 / 82.6 % | 81.2 / 62.5 / 87.5 % |
-//! | after the whole sequence (naive) | 57.5 / 56.7 / 52.5 % | 84.0 / 76.4 / 82.6 % | — |
-//! | joint training | 89.2 / 84.2 / 78.3 % | 84.7 / 77.8 / 82.6 % | 100 / 75.0 / 87.5 % |
+//! | right after learning the task | 97.5 % | 95.1 % | 93.8 % |
+//! | after the whole sequence (naive) | 77.5 % | 94.4 % | — |
+//! | joint training | 98.3 % | 97.2 % | 100 % |
 //!
-//! Naive sequential training loses 25–33 points of Container (Avalanche forgetting 14–17 points
-//! averaged over the first two tasks; BWT −9.4 to −11.6 in the paper's /T form). Not measured here:
-//! the spiking networks themselves (target 90–97 % per task when trained jointly) — that needs the
-//! trainers; the MLP stand-in's joint accuracy (78–92 %) is a rough lower reference.
+//! Naive sequential training loses 20 points of Container even in this small non-spiking net
+//! (Avalanche forgetting 10.3 points averaged over the first two tasks; BWT −6.9 in the paper's /T
+//! form); the spiking nets forget far more (see `psnn-train/TRAINING.md`).
 //!
 //! Generation of all three datasets (1800 samples): ≈ 0.2–0.4 s on 2 shared cores (rayon over
 //! samples).
@@ -119,8 +142,14 @@ impl Default for SyntheticConfig {
 pub const TASKS: [(&str, usize, usize); 3] =
     [("containers", 20, 40), ("objects", 36, 25), ("slip", 2, 50)];
 
-/// Background (spontaneous) event probability per entry at difficulty 1.
+/// Background (spontaneous) event probability per entry at jitter scale 1.
 const BACKGROUND: f32 = 0.0015;
+
+/// The calibration: the jitter and noise amplitudes written in [`scenes`] (and `BACKGROUND`) are
+/// multiplied by `difficulty × JITTER_AT_DIFFICULTY_1`. 0.7 is where a jointly trained PSNN reaches
+/// ≈ 88–93 % ACC on validation (see the module docs); the amplitudes themselves were first set
+/// from the real data's figures, which put the jointly trained nets only at ≈ 70–80 %.
+pub const JITTER_AT_DIFFICULTY_1: f32 = 0.7;
 
 /// SplitMix64-style mixing of a list of words into one seed.
 pub(crate) fn mix(words: &[u64]) -> u64 {
@@ -175,7 +204,7 @@ fn generate_samples(
     per_class: usize,
 ) -> Vec<Sample> {
     let sensor = Sensor::new(cfg.seed);
-    let d = cfg.difficulty.max(0.0);
+    let d = cfg.difficulty.max(0.0) * JITTER_AT_DIFFICULTY_1;
     let classes: Vec<_> = (0..n_classes)
         .map(|c| match k {
             0 => Some(container_class(c)),

@@ -93,7 +93,7 @@ pub struct GraspClass {
     pub fill_contrast: f32,
     /// Lift transient amplitude (weight of the object).
     pub lift: f32,
-    /// Trial-to-trial placement jitter of the contact patch (pad units, × difficulty): containers
+    /// Trial-to-trial placement jitter of the contact patch (pad units, × the jitter scale): containers
     /// are placed in a fixture, daily objects by hand.
     pub placement: f32,
 }
@@ -111,7 +111,8 @@ pub fn container_class(class: usize) -> GraspClass {
     let (a, b, y0, q, soft, loud, onset) = specs[k];
     // Liquid stiffens soft walls; an empty soft container spreads more on the pad.
     let soft_eff = soft * (1.0 - 0.5 * f);
-    let a_eff = a * (1.0 + 0.25 * soft * (1.0 - f));
+    // The gripper squeezes harder to hold a heavier container: a wider patch (Hertz: a ∝ F^⅓).
+    let a_eff = a * (1.0 + 0.25 * soft * (1.0 - f)) * (1.0 + 0.12 * f);
     let patch = Patch {
         x0: 0.0,
         y0,
@@ -124,7 +125,7 @@ pub fn container_class(class: usize) -> GraspClass {
         patch: [patch, patch],
         onset,
         softness: soft_eff,
-        burst: 3.0 * loud * (1.0 + 0.15 * f),
+        burst: 3.0 * loud * (0.8 + 0.5 * f),
         hold: 0.04 * loud * (1.0 + 1.8 * f),
         // More liquid carries more momentum; deeper liquid sloshes faster (shallow-water waves).
         slosh: 0.5 * loud.min(1.0) * f.sqrt(),
@@ -134,7 +135,8 @@ pub fn container_class(class: usize) -> GraspClass {
         lift: 0.3 * loud * (1.0 + 2.0 * f),
         placement: 0.12,
         fill_line: -1.2 + 2.4 * f,
-        fill_contrast: 1.8 * soft,
+        // Even a metal wall gives where no liquid backs it, less than a carton's.
+        fill_contrast: 1.2 + 0.8 * soft,
     }
 }
 
