@@ -1,8 +1,8 @@
 //! The on-disk cache of finished runs: an interrupted `psnn-cli eval` resumes where it stopped.
 //!
 //! A run is stored under a key made of everything that determines its result — method, seed, the
-//! full configuration, the data source and the code version (crate version + git commit at build
-//! time). A cached run is reused only when the whole key matches exactly (the file holds the key,
+//! full configuration, the data source and the code version (crate version + a content hash of the
+//! sources the method depends on, baked in at build time). A cached run is reused only when the whole key matches exactly (the file holds the key,
 //! the file name only a hash of it); anything else is recomputed. Files are written atomically, so
 //! a crash never leaves a half-written entry that could be mistaken for a result.
 
@@ -12,6 +12,20 @@ use std::path::{Path, PathBuf};
 /// The code version baked in at build time (`CARGO_PKG_VERSION` + `git describe`-like commit id).
 pub fn code_version() -> String {
     format!("{}+{}", env!("CARGO_PKG_VERSION"), env!("PSNN_GIT_COMMIT"))
+}
+
+/// The version of the code a run of `method` depends on, for its cache key: the crate version and a
+/// content hash of the sources (psnn-train's and psnn-core's `.rs` files and `Cargo.lock`; for the
+/// ANN baselines without psnn-core, the PSNN trainer and its device/export paths, which they never
+/// call). Unlike the git
+/// commit, it survives commits that change only documentation or the other family of methods.
+pub fn run_code_version(method: &str) -> String {
+    let src = if method.starts_with("ann-") {
+        env!("PSNN_SRC_HASH_ANN")
+    } else {
+        env!("PSNN_SRC_HASH")
+    };
+    format!("{}+src:{src}", env!("CARGO_PKG_VERSION"))
 }
 
 /// Everything that determines a run's result.
@@ -25,7 +39,7 @@ pub struct RunKey {
     pub config: String,
     /// Where the data came from (`DataSource` display) plus its task order.
     pub data: String,
-    /// [`code_version`] of the build that computed the run.
+    /// [`run_code_version`] of the build that computed the run.
     pub code: String,
 }
 

@@ -12,7 +12,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
-use crate::cache::{code_version, RunCache, RunKey};
+use crate::cache::{code_version, run_code_version, RunCache, RunKey};
 
 use crate::data::{Benchmark, Sample, TaskData};
 use crate::learner::{ContinualLearner, Progress};
@@ -50,7 +50,7 @@ impl ExperimentConfig {
             seed,
             config: format!("{} device={}", self.method.fingerprint(name), self.device),
             data: format!("{} [{}]", bench.source, tasks.join(",")),
-            code: code_version(),
+            code: run_code_version(name),
         }
     }
 }
@@ -380,7 +380,9 @@ impl Report {
                 }),
             );
         }
-        json!({"data": self.data, "methods": methods})
+        // `code`: the build that wrote the report; cached runs in it came from builds with the same
+        // source hash (`cache::run_code_version`).
+        json!({"data": self.data, "code": code_version(), "methods": methods})
     }
 
     /// The paper's Table II: #Params (trunk, millions), ACC (%) mean ± SEM, BWT (Eq. 9) mean ± SEM,
