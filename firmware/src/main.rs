@@ -46,19 +46,22 @@ fn fail(what: &str, err: &dyn core::fmt::Display) -> ! {
 
 #[entry]
 fn main() -> ! {
-    let model = match Model::decode(MODEL) {
-        Ok(m) => m,
-        Err(e) => fail("model", &e),
-    };
+    // The model (≈ 370 B of layer views) and the engine (1.7 KB) are built where they stay, never
+    // returned through a `Result` and moved: one copy of each in this frame.
+    let mut model = Model::empty();
+    if let Err(e) = model.decode_in_place(MODEL) {
+        fail("model", &e);
+    }
+    let model = &model;
     let after_decode = stack::peak_bytes();
     let vectors = match Vectors::parse(VECTORS) {
         Ok(v) => v,
         Err(e) => fail("vectors", &e),
     };
-    let mut net: Net<'_> = match Engine::new(&model, 0, Mode::Stochastic, 0) {
-        Ok(n) => n,
-        Err(e) => fail("engine", &e),
-    };
+    let mut net: Net<'_> = Engine::unloaded();
+    if let Err(e) = net.load(model, 0, Mode::Stochastic, 0) {
+        fail("engine", &e);
+    }
     let after_setup = stack::peak_bytes();
     println!(
         "psnn firmware: {} numeric, {} layers, {} heads, {} windows",
@@ -67,7 +70,6 @@ fn main() -> ! {
         model.heads().len(),
         vectors.len()
     );
-    let mut buf = [0u16; 156];
     for (i, w) in vectors.iter().enumerate() {
         for (mode, tag) in [(Mode::Stochastic, "S"), (Mode::Deterministic, "D")] {
             if let Err(e) = net.select_head(usize::from(w.task), u64::from(w.seed)) {
@@ -78,36 +80,13 @@ fn main() -> ! {
             psnn_mark_begin(i as u32);
             for ch in w.steps() {
                 n_in += ch.len() as u32;
-                if ch.len() > buf.len() {
-                    fail("step", &"more active channels than inputs");
-                }
-                let n = ch.len();
-                for (d, &c) in buf.iter_mut().zip(ch) {
-                    *d = u16::from(c);
-                }
-                if let Err(e) = net.step(&buf[..n]) {
+                // The stored channel bytes feed the engine directly (no copy into a u16 buffer).
+                if let Err(e) = net.step_iter(ch.iter().map(|&c| usize::from(c))) {
                     fail("step", &e);
                 }
             }
             psnn_mark_end(i as u32);
-            print!(
-                "W {} {} task {} label {} steps {} in {} pred {} h",
-                i,
-                tag,
-                w.task,
-                w.label,
-                w.n_steps(),
-                n_in,
-                net.prediction()
-            );
-            for l in 0..model.layers().len() {
-                print!(" {}", net.layer(l).map_or(0, |s| s.total_spikes()));
-            }
-            print!(" c");
-            for c in net.counts() {
-                print!(" {}", c);
-            }
-            println!();
+            report(i, tag, &w, n_in, &net);
         }
     }
     println!(
@@ -118,6 +97,31 @@ fn main() -> ! {
     );
     println!("engine state {} bytes", core::mem::size_of::<Net<'_>>());
     process::exit(0)
+}
+
+/// One result line. Not inlined, so the formatting machinery's frames never stack on top of a step.
+#[inline(never)]
+fn report(i: usize, tag: &str, w: &psnn_core::vectors::Window<'_>, n_in: u32, net: &Net<'_>) {
+    print!(
+        "W {} {} task {} label {} steps {} in {} pred {} h",
+        i,
+        tag,
+        w.task,
+        w.label,
+        w.n_steps(),
+        n_in,
+        net.prediction()
+    );
+    for l in 0..2 {
+        if let Some(s) = net.layer(l) {
+            print!(" {}", s.total_spikes());
+        }
+    }
+    print!(" c");
+    for c in net.counts() {
+        print!(" {}", c);
+    }
+    println!();
 }
 
 /// Peak stack use by stack painting: cortex-m-rt's `paint-stack` fills the stack with a pattern at

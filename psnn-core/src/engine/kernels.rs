@@ -29,6 +29,8 @@ pub trait Potential:
     const NUMERIC: Numeric;
     /// Neuron parameters in this path's representation.
     type Params: Copy + core::fmt::Debug;
+    /// All-zero parameters (of an engine bound to no model).
+    const ZERO_PARAMS: Self::Params;
     /// Read the parameters from a model of matching numeric.
     fn params(model: &Model<'_>) -> Self::Params;
     /// Advance one layer by one timestep; writes the new spike indices into `new_spikes` and returns
@@ -129,6 +131,13 @@ fn add_f32<const B: usize>(acc: &mut [f32; B], w: &[u8]) {
 impl Potential for f32 {
     const NUMERIC: Numeric = Numeric::F32;
     type Params = NeuronParams;
+    const ZERO_PARAMS: NeuronParams = NeuronParams {
+        tau: 0.0,
+        v_th: 0.0,
+        lambda: 0.0,
+        base_sigma: 0.0,
+        sigma_floor: 0.0,
+    };
 
     fn params(model: &Model<'_>) -> NeuronParams {
         model.params()
@@ -280,6 +289,13 @@ fn sum_block_fixed<const B: usize, I: Iterator<Item = usize> + Clone>(
 impl Potential for I16F16 {
     const NUMERIC: Numeric = Numeric::Fixed;
     type Params = FixedParams;
+    const ZERO_PARAMS: FixedParams = FixedParams {
+        tau: I16F16::ZERO,
+        v_th: I16F16::ZERO,
+        lambda: I16F16::ZERO,
+        base_sigma: I16F16::ZERO,
+        sigma_floor: I16F16::ZERO,
+    };
 
     fn params(model: &Model<'_>) -> FixedParams {
         model.fixed_params()

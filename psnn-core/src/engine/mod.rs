@@ -15,7 +15,7 @@ mod window;
 pub use kernels::Potential;
 pub use window::{BitIter, CsrWindow, Window};
 
-use crate::model::{LayerView, Model};
+use crate::model::{LayerView, Model, EMPTY_MODEL};
 use crate::rng::Xoshiro128PlusPlus;
 use rand_core::SeedableRng;
 
@@ -168,12 +168,49 @@ pub struct Engine<'m, T: Potential, const L: usize, const W: usize, const C: usi
 impl<'m, T: Potential, const L: usize, const W: usize, const C: usize> Engine<'m, T, L, W, C> {
     /// An engine for `model`'s head `head`, reset with `seed`. Checks numeric and capacities, so that
     /// stepping can never index out of bounds.
+    ///
+    /// The engine is a large value (≈ 1.7 KB for the benchmark network); on a microcontroller build it
+    /// with [`Engine::unloaded`] + [`Engine::load`] in its final place, since a `Result<Engine, _>` that is
+    /// then unwrapped usually costs a second copy on the stack.
     pub fn new(
         model: &'m Model<'m>,
         head: usize,
         mode: Mode,
         seed: u64,
     ) -> Result<Self, EngineError> {
+        let mut engine: Self = Engine::unloaded();
+        engine.load(model, head, mode, seed)?;
+        Ok(engine)
+    }
+
+    /// An engine bound to no model: no layers, no head, every input channel out of range. Only useful
+    /// as storage to [`load`](Engine::load) a model into in place (e.g. a `static` or a frame slot).
+    #[must_use]
+    pub fn unloaded() -> Engine<'static, T, L, W, C> {
+        Engine {
+            model: &EMPTY_MODEL,
+            params: T::ZERO_PARAMS,
+            head: 0,
+            n_layers: 0,
+            mode: Mode::Deterministic,
+            t: 0,
+            rng: Xoshiro128PlusPlus::seed_from_u64(0),
+            layers: core::array::from_fn(|_| LayerState::new(0)),
+            head_state: LayerState::new(0),
+            counts: [0; C],
+            scratch: [0; W],
+        }
+    }
+
+    /// Bind this engine, in place, to `model`'s head `head` with firing rule `mode`, reset with `seed`.
+    /// Same checks as [`Engine::new`]; on error the engine is unchanged.
+    pub fn load(
+        &mut self,
+        model: &'m Model<'m>,
+        head: usize,
+        mode: Mode,
+        seed: u64,
+    ) -> Result<(), EngineError> {
         if model.numeric() != T::NUMERIC {
             return Err(EngineError::WrongNumeric);
         }
@@ -187,23 +224,17 @@ impl<'m, T: Potential, const L: usize, const W: usize, const C: usize> Engine<'m
         if h.n_out() > C {
             return Err(EngineError::TooWide);
         }
-        let mut engine = Engine {
-            model,
-            params: T::params(model),
-            head: head as u8,
-            n_layers: model.layers().len() as u8,
-            mode,
-            t: 0,
-            rng: Xoshiro128PlusPlus::seed_from_u64(seed),
-            layers: [LayerState::new(0); L],
-            head_state: LayerState::new(h.n_out()),
-            counts: [0; C],
-            scratch: [0; W],
-        };
-        for (state, view) in engine.layers.iter_mut().zip(model.layers()) {
-            state.n = view.n_out() as u16;
+        self.model = model;
+        self.params = T::params(model);
+        self.head = head as u8;
+        self.n_layers = model.layers().len() as u8;
+        self.mode = mode;
+        for (l, state) in self.layers.iter_mut().enumerate() {
+            state.n = model.layers().get(l).map_or(0, |v| v.n_out() as u16);
         }
-        Ok(engine)
+        self.head_state.n = h.n_out() as u16;
+        self.reset(seed);
+        Ok(())
     }
 
     /// Clear potentials, spikes and counts and restart the random stream from `seed`.
@@ -244,20 +275,28 @@ impl<'m, T: Potential, const L: usize, const W: usize, const C: usize> Engine<'m
 
     /// One timestep with the active input channels given as a strictly ascending index list.
     pub fn step(&mut self, active: &[u16]) -> Result<(), StepError> {
+        self.step_iter(active.iter().map(|&j| usize::from(j)))
+    }
+
+    /// One timestep with the active input channels from an iterator (strictly ascending), e.g. a stored
+    /// byte list mapped to `usize`: no buffer needed. The iterator is walked once to check it, then once
+    /// per block of neurons of the first layer.
+    pub fn step_iter<I: Iterator<Item = usize> + Clone>(
+        &mut self,
+        active: I,
+    ) -> Result<(), StepError> {
         let n_in = self.model.n_inputs();
-        let mut last: Option<u16> = None;
-        for &j in active {
-            if usize::from(j) >= n_in {
-                return Err(StepError::InputOutOfRange {
-                    index: usize::from(j),
-                });
+        let mut last: Option<usize> = None;
+        for j in active.clone() {
+            if j >= n_in {
+                return Err(StepError::InputOutOfRange { index: j });
             }
             if last.is_some_and(|l| l >= j) {
                 return Err(StepError::NotAscending);
             }
             last = Some(j);
         }
-        self.advance(active.iter().map(|&j| usize::from(j)));
+        self.advance(active);
         Ok(())
     }
 

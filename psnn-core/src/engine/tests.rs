@@ -460,3 +460,39 @@ fn state_ram_budget() {
     );
     assert!(f <= 2048 && q <= 2048, "{f} {q}");
 }
+
+/// The in-place path (`unloaded` + `load`, `step_iter` over bytes) is the same engine as `new` + `step`;
+/// a failed `load` leaves the engine as it was; an unloaded engine rejects every input.
+#[test]
+fn in_place_load_and_iterator_steps_equal_new_and_step() {
+    let m = OwnedModel::random(5, &[70, 20, 10], &[6, 3], 3.0, true);
+    let bytes = m.encode(Numeric::F32);
+    let model = Model::decode(&bytes).unwrap();
+    let window = random_window(9, 70, 25, 0.3);
+    let mut a = Engine::<f32, 2, 32, 8>::new(&model, 1, Mode::Stochastic, 4).unwrap();
+    let mut b: Engine<'_, f32, 2, 32, 8> = Engine::unloaded();
+    assert_eq!(b.step(&[0]), Err(StepError::InputOutOfRange { index: 0 }));
+    assert!(b.step(&[]).is_ok() && b.counts().is_empty());
+    b.load(&model, 1, Mode::Stochastic, 4).unwrap();
+    assert_eq!(
+        b.load(&model, 2, Mode::Deterministic, 9),
+        Err(EngineError::NoSuchHead)
+    );
+    assert_eq!(
+        (b.head(), b.mode(), b.n_classes()),
+        (1, Mode::Stochastic, 3)
+    );
+    for active in &window {
+        let bytes: Vec<u8> = active.iter().map(|&j| j as u8).collect();
+        a.step(active).unwrap();
+        b.step_iter(bytes.iter().map(|&c| usize::from(c))).unwrap();
+        assert_eq!(a.layer(0).unwrap().spikes(), b.layer(0).unwrap().spikes());
+    }
+    assert_eq!(a.counts(), b.counts());
+    assert_eq!(a.rng(), b.rng());
+    assert_eq!(
+        b.step_iter([3usize, 2].into_iter()),
+        Err(StepError::NotAscending)
+    );
+    assert_eq!(b.timestep(), 25);
+}

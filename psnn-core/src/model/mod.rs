@@ -176,11 +176,48 @@ pub struct Model<'a> {
     n_heads: usize,
 }
 
+/// The model with no layers and no heads (what an unloaded engine points at).
+pub(crate) static EMPTY_MODEL: Model<'static> = Model::empty();
+
 impl<'a> Model<'a> {
     /// Decode and validate a model. Checks, in order: length, magic, version, CRC-32, body, shapes, values.
+    pub fn decode(bytes: &'a [u8]) -> Result<Model<'a>, DecodeError> {
+        let mut model = Model::empty();
+        model.decode_in_place(bytes)?;
+        Ok(model)
+    }
+
+    /// A model with no layers and no heads: storage for [`Model::decode_in_place`].
+    #[must_use]
+    pub const fn empty() -> Model<'static> {
+        Model {
+            numeric: Numeric::F32,
+            params: [0; 5],
+            layers: [LayerView::EMPTY; MAX_LAYERS],
+            n_layers: 0,
+            heads: [LayerView::EMPTY; MAX_HEADS],
+            n_heads: 0,
+        }
+    }
+
+    /// [`Model::decode`] into `self`, so that the model (≈ 370 bytes of layer views) is written where it
+    /// stays instead of being built in a temporary and moved (it matters on a microcontroller's stack).
+    /// On error `self` is left empty (no layers, no heads), never half-decoded.
     /// Not inlined: postcard's temporaries stay in this frame instead of the caller's.
     #[inline(never)]
-    pub fn decode(bytes: &'a [u8]) -> Result<Model<'a>, DecodeError> {
+    pub fn decode_in_place(&mut self, bytes: &'a [u8]) -> Result<(), DecodeError> {
+        // Counts first: views beyond them are never read, so resetting two fields empties the model.
+        self.n_layers = 0;
+        self.n_heads = 0;
+        let r = self.decode_body(bytes);
+        if r.is_err() {
+            self.n_layers = 0;
+            self.n_heads = 0;
+        }
+        r
+    }
+
+    fn decode_body(&mut self, bytes: &'a [u8]) -> Result<(), DecodeError> {
         if bytes.len() < HEADER_LEN + 4 {
             return Err(DecodeError::Truncated);
         }
@@ -212,15 +249,9 @@ impl<'a> Model<'a> {
         if n_layers > MAX_LAYERS || n_heads > MAX_HEADS {
             return Err(DecodeError::TooManyLayers);
         }
-        let mut model = Model {
-            numeric,
-            params: bh.params,
-            layers: [LayerView::EMPTY; MAX_LAYERS],
-            n_layers,
-            heads: [LayerView::EMPTY; MAX_HEADS],
-            n_heads,
-        };
-        model.check_params()?;
+        self.numeric = numeric;
+        self.params = bh.params;
+        self.check_params()?;
         for k in 0..n_layers + n_heads {
             let (w, rest): (LayerWire<'a>, &'a [u8]) =
                 postcard::take_from_bytes(body).map_err(|_| DecodeError::Malformed)?;
@@ -228,17 +259,18 @@ impl<'a> Model<'a> {
             let view =
                 LayerView::from_wire(numeric, w.n_in, w.n_out, w.shift, w.var_e0, w.mu, w.var)?;
             let slot = if k < n_layers {
-                model.layers.get_mut(k)
+                self.layers.get_mut(k)
             } else {
-                model.heads.get_mut(k - n_layers)
+                self.heads.get_mut(k - n_layers)
             };
             *slot.ok_or(DecodeError::TooManyLayers)? = view;
         }
         if !body.is_empty() {
             return Err(DecodeError::TrailingBytes);
         }
-        model.check_shapes()?;
-        Ok(model)
+        self.n_layers = n_layers;
+        self.n_heads = n_heads;
+        self.check_shapes()
     }
 
     fn check_params(&self) -> Result<(), DecodeError> {

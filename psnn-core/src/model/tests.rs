@@ -348,3 +348,19 @@ const GOLDEN_V1: [u8; 48] = [
     0x80, 0x80, 0x01, 0x8f, 0x05, 0x01, 0x01, 0x02, 0x02, 0x06, 0x04, 0x04, 0x20, 0xf0, 0x08, 0x40,
     0x01, 0x02, 0xf0, 0xf4, 0x02, 0x01, 0x07, 0x00, 0x02, 0x60, 0xa0, 0x00, 0x04, 0xec, 0x07, 0x88,
 ];
+
+/// `decode_in_place` gives the same model as `decode`, and on any error leaves the model empty.
+#[test]
+fn decode_in_place_matches_decode_and_empties_on_error() {
+    let bytes = small(true).encode(Numeric::Fixed);
+    let want = Model::decode(&bytes).unwrap();
+    let mut m = Model::empty();
+    m.decode_in_place(&bytes).unwrap();
+    assert_eq!(m.layers(), want.layers());
+    assert_eq!(m.heads(), want.heads());
+    assert_eq!(m.fixed_params(), want.fixed_params());
+    let mut bad = bytes.clone();
+    bad[bytes.len() / 2] ^= 1;
+    assert_eq!(m.decode_in_place(&bad), Err(DecodeError::BadCrc));
+    assert!(m.layers().is_empty() && m.heads().is_empty() && m.n_inputs() == 0);
+}
