@@ -5,6 +5,7 @@
 //! [`fixed`] is the same neuron in integer arithmetic; [`fast`] swaps libm for micromath's
 //! approximations (feature `fast-math`, with a measured error bound).
 
+mod decide;
 pub mod f32math;
 pub mod fixed;
 
@@ -53,6 +54,51 @@ pub fn firing_probability(u: f32, v_th: f32, sigma: f32) -> f32 {
 #[must_use]
 pub fn bernoulli_spike(rho: f32, r: u32) -> bool {
     ((r >> 8) as f32) * (1.0 / 16_777_216.0) < rho
+}
+
+/// The whole stochastic rule from the raw inputs, **exactly**
+/// `bernoulli_spike(firing_probability(u, v_th, escape_sigma(base_sigma, var_sum, sigma_floor)), r)`
+/// for every input, but usually without the root, the exponential and the second division.
+///
+/// The draw is known before ρ, and for most neurons it lies far from ρ: from `w = (u − V_th)²/σ²`
+/// alone (σ² = `max(σ₀² + var_sum, σ_floor²)`, no root) a table gives rigorous bounds on the f32 ρ
+/// that the exact composition would compute, and only a draw inside the bounds (≈ 1 % of them) takes
+/// the exact route. How the bounds are built and why they hold: `lif/decide.rs`; the tests compare both
+/// routes bin by bin and on random inputs. The trainer, which needs ρ itself, calls the composition.
+#[inline(always)]
+#[must_use]
+pub fn stochastic_spike(
+    u: f32,
+    v_th: f32,
+    base_sigma: f32,
+    var_sum: f32,
+    sigma_floor: f32,
+    r: u32,
+) -> bool {
+    let d = u - v_th;
+    let s2 = base_sigma * base_sigma + var_sum;
+    let f2 = sigma_floor * sigma_floor;
+    let s2 = if s2 > f2 { s2 } else { f2 };
+    if s2 >= decide::MIN_S2 {
+        if let Some(o) = decide::decide((d * d) / s2, d < 0.0, r >> 8) {
+            return o;
+        }
+    }
+    exact_stochastic_spike(u, v_th, base_sigma, var_sum, sigma_floor, r)
+}
+
+/// The composition itself, out of line: it runs for ≈ 1 % of the draws.
+#[inline(never)]
+fn exact_stochastic_spike(
+    u: f32,
+    v_th: f32,
+    base_sigma: f32,
+    var_sum: f32,
+    sigma_floor: f32,
+    r: u32,
+) -> bool {
+    let sigma = escape_sigma(base_sigma, var_sum, sigma_floor);
+    bernoulli_spike(firing_probability(u, v_th, sigma), r)
 }
 
 /// Deterministic firing rule: fire iff `ρ ≥ ½`, i.e. iff `u ≥ V_th` (independent of σ).
@@ -160,5 +206,117 @@ mod tests {
             worst_sqrt > 0.01 && worst_sqrt < 0.07,
             "micromath sqrt rel error {worst_sqrt}"
         );
+    }
+
+    /// What `stochastic_spike` must equal.
+    fn composed(u: f32, v_th: f32, b: f32, vs: f32, fl: f32, r: u32) -> bool {
+        bernoulli_spike(firing_probability(u, v_th, escape_sigma(b, vs, fl)), r)
+    }
+
+    /// Draws at the edges of every decided range of the input's bin, plus a few others.
+    fn edge_draws(u: f32, v_th: f32, b: f32, vs: f32, fl: f32) -> [u32; 10] {
+        let d = u - v_th;
+        let s2 = (b * b + vs).max(fl * fl);
+        let [lo, hi] = decide::slot((d * d) / s2).map_or([0, 0], |k| decide::BOUNDS[k]);
+        let top = 1u32 << 24;
+        let c = |x: u32| x.min(top - 1) << 8 | 0xA5;
+        [
+            c(lo.saturating_sub(1)),
+            c(lo),
+            c(hi.saturating_sub(1)),
+            c(hi),
+            c(top - hi.min(top)).wrapping_sub(256),
+            c(top - hi.min(top)),
+            c(top - lo.max(1)),
+            c(top - lo - 1 + u32::from(lo == 0)),
+            0,
+            u32::MAX,
+        ]
+    }
+
+    fn assert_same(u: f32, v_th: f32, b: f32, vs: f32, fl: f32, r: u32) {
+        assert_eq!(
+            stochastic_spike(u, v_th, b, vs, fl, r),
+            composed(u, v_th, b, vs, fl, r),
+            "u={u} v_th={v_th} b={b} vs={vs} floor={fl} r={r:#x}"
+        );
+    }
+
+    /// Every bin, both sides of the threshold, several σ (from σ₀, from the variance sum, from the
+    /// floor): at the draws where the table's decision changes, the shortcut equals the composition.
+    #[test]
+    fn stochastic_spike_equals_composition_at_every_bin_edge() {
+        let sigmas: [(f32, f32, f32); 5] = [
+            (0.25, 0.0, 0.01),
+            (0.0, 0.0, 0.05),
+            (0.3, 0.16, 0.01),
+            (1.0, 2.5, 0.0),
+            (0.01, 1e-6, 0.02),
+        ];
+        for (b, vs, fl) in sigmas {
+            let sigma = f64::from(escape_sigma(b, vs, fl));
+            for k in 0..decide::SLOTS {
+                // 48 values of w spread over the bin (and across its lower edge).
+                let w_lo = if k == 0 {
+                    0.0
+                } else {
+                    2f64.powf(-8.0 + (k as f64 - 1.0) / 8.0)
+                };
+                for m in 0..48 {
+                    let w = w_lo * (1.0 + 0.0909 * f64::from(m) / 48.0)
+                        + if k == 0 { f64::from(m) * 8e-5 } else { 0.0 };
+                    for side in [-1.0f64, 1.0] {
+                        let v_th = 1.0f32;
+                        let u = (1.0 + side * w.sqrt() * sigma) as f32;
+                        for r in edge_draws(u, v_th, b, vs, fl) {
+                            assert_same(u, v_th, b, vs, fl, r);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Random inputs over a wide range (including ρ ≈ 0, ½, 1, σ at the floor, huge and tiny σ, NaN
+    /// and infinite potentials): the shortcut equals the composition for every draw tried.
+    #[test]
+    fn stochastic_spike_equals_composition_on_random_inputs() {
+        let mut x = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        let mut exact_route = 0u32;
+        let n = 300_000;
+        for i in 0..n {
+            let a = next();
+            let scale = [0.01f32, 0.1, 1.0, 10.0, 1e3][(a % 5) as usize];
+            let u = ((a >> 8) as u32 as f32 / 4_294_967_296.0 - 0.5) * 2.0 * scale;
+            let v_th = [1.0f32, 0.0, 0.3, -2.0][((a >> 3) % 4) as usize];
+            let b = [0.0f32, 0.05, 0.25, 1.0, 1e-25][((a >> 5) % 5) as usize];
+            let vs = [0.0f32, 1e-4, 0.02, 0.5, 3.0][((a >> 40) % 5) as usize];
+            let fl = [0.0f32, 0.01, 0.3, 1e-30][((a >> 44) % 4) as usize];
+            let u = match i % 1000 {
+                0 => f32::NAN,
+                1 => f32::INFINITY,
+                2 => f32::NEG_INFINITY,
+                3 => v_th,
+                _ => u,
+            };
+            let r = next() as u32;
+            assert_same(u, v_th, b, vs, fl, r);
+            for r in edge_draws(u, v_th, b, vs, fl) {
+                assert_same(u, v_th, b, vs, fl, r);
+            }
+            let d = u - v_th;
+            let s2 = (b * b + vs).max(fl * fl);
+            if !(s2 >= decide::MIN_S2 && decide::decide((d * d) / s2, d < 0.0, r >> 8).is_some()) {
+                exact_route += 1;
+            }
+        }
+        // Most draws are decided by the table (the exact route is for draws near ρ).
+        assert!(exact_route < n / 20, "exact route {exact_route} of {n}");
     }
 }

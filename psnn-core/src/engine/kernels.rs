@@ -160,9 +160,8 @@ impl Potential for f32 {
         let var = var.filter(|_| need_var);
         #[cfg(feature = "fast-math")]
         use lif::fast::{escape_sigma, firing_probability};
-        #[cfg(not(feature = "fast-math"))]
-        use lif::{escape_sigma, firing_probability};
         // Without variances vs = 0 for every neuron, so σ is one value per step (same bits as per neuron).
+        #[cfg(feature = "fast-math")]
         let const_sigma = escape_sigma(p.base_sigma, 0.0, p.sigma_floor);
         let mut prev = prev_spikes.iter().peekable();
         let mut n = 0;
@@ -172,6 +171,17 @@ impl Potential for f32 {
                 *u = lif::membrane(*u, spiked_prev, p.tau, current);
                 let o = match mode {
                     Mode::Deterministic => lif::deterministic_spike(*u, p.v_th),
+                    // `vs` is 0.0 without variances (the accumulators start at zero).
+                    #[cfg(not(feature = "fast-math"))]
+                    Mode::Stochastic => lif::stochastic_spike(
+                        *u,
+                        p.v_th,
+                        p.base_sigma,
+                        vs,
+                        p.sigma_floor,
+                        rng.next_u32(),
+                    ),
+                    #[cfg(feature = "fast-math")]
                     Mode::Stochastic => {
                         let sigma = if need_var {
                             escape_sigma(p.base_sigma, vs, p.sigma_floor)
