@@ -75,8 +75,10 @@ const BLOCK_FIXED: usize = 8;
 
 /// Sum the `B` weights (and variances) starting at neuron `i0` over the active rows, f32.
 /// The per-row adds are written out ([`add_f32`]) so that they unroll even at `opt-level = "s"` and the
-/// accumulators stay in registers.
-#[inline(always)]
+/// accumulators stay in registers. Not inlined: inside the neuron loop the 16 accumulators competed with
+/// the inlined neuron's constants for the FPU registers and spilled on every row; a call per block of 8
+/// neurons is cheaper.
+#[inline(never)]
 fn sum_block_f32<const B: usize, I: Iterator<Item = usize>>(
     mu: &[u8],
     var: Option<&[u8]>,
@@ -128,6 +130,67 @@ fn add_f32<const B: usize>(acc: &mut [f32; B], w: &[u8]) {
     }
 }
 
+/// The per-neuron half of a layer step: parameters, the layer's previous spikes, the new spike list and
+/// a local copy of the random stream (written back after the layer, so its state stays in registers).
+/// A plain struct with an always-inlined method rather than a closure: at `opt-level = "s"` LLVM kept
+/// the closure out of line (a call, spills and parameter reloads per neuron).
+struct Neurons<'s, P> {
+    p: P,
+    mode: Mode,
+    prev: &'s [u8],
+    pi: usize,
+    out: &'s mut [u8],
+    n: usize,
+    rng: Xoshiro128PlusPlus,
+}
+
+impl<P> Neurons<'_, P> {
+    /// Whether neuron `i` spiked at the previous step (`i` visited in ascending order).
+    #[inline(always)]
+    fn spiked_prev(&mut self, i: usize) -> bool {
+        let hit = self.prev.get(self.pi).is_some_and(|&s| usize::from(s) == i);
+        self.pi += usize::from(hit);
+        hit
+    }
+
+    #[inline(always)]
+    fn push(&mut self, i: usize, o: bool) {
+        if o {
+            push_spike(self.out, &mut self.n, i);
+        }
+    }
+}
+
+impl Neurons<'_, NeuronParams> {
+    /// Membrane, then the firing rule, for neuron `i` with its current and variance sum.
+    #[inline(always)]
+    fn fire_f32(&mut self, i: usize, u: &mut f32, current: f32, vs: f32) {
+        let p = self.p;
+        let spiked_prev = self.spiked_prev(i);
+        *u = lif::membrane(*u, spiked_prev, p.tau, current);
+        let o = match self.mode {
+            Mode::Deterministic => lif::deterministic_spike(*u, p.v_th),
+            // `vs` is 0.0 without variances (the accumulators start at zero).
+            #[cfg(not(feature = "fast-math"))]
+            Mode::Stochastic => lif::stochastic_spike(
+                *u,
+                p.v_th,
+                p.base_sigma,
+                vs,
+                p.sigma_floor,
+                self.rng.next_u32(),
+            ),
+            #[cfg(feature = "fast-math")]
+            Mode::Stochastic => {
+                let sigma = lif::fast::escape_sigma(p.base_sigma, vs, p.sigma_floor);
+                let rho = lif::fast::firing_probability(*u, p.v_th, sigma);
+                lif::bernoulli_spike(rho, self.rng.next_u32())
+            }
+        };
+        self.push(i, o);
+    }
+}
+
 impl Potential for f32 {
     const NUMERIC: Numeric = Numeric::F32;
     type Params = NeuronParams;
@@ -158,58 +221,30 @@ impl Potential for f32 {
         let need_var = layer.has_variance() && mode == Mode::Stochastic;
         let (mu, var) = layer.raw();
         let var = var.filter(|_| need_var);
-        #[cfg(feature = "fast-math")]
-        use lif::fast::{escape_sigma, firing_probability};
-        // Without variances vs = 0 for every neuron, so σ is one value per step (same bits as per neuron).
-        #[cfg(feature = "fast-math")]
-        let const_sigma = escape_sigma(p.base_sigma, 0.0, p.sigma_floor);
-        let mut prev = prev_spikes.iter().peekable();
-        let mut n = 0;
-        let mut neuron =
-            |i: usize, u: &mut f32, current: f32, vs: f32, rng: &mut Xoshiro128PlusPlus| {
-                let spiked_prev = prev.next_if(|&&s| usize::from(s) == i).is_some();
-                *u = lif::membrane(*u, spiked_prev, p.tau, current);
-                let o = match mode {
-                    Mode::Deterministic => lif::deterministic_spike(*u, p.v_th),
-                    // `vs` is 0.0 without variances (the accumulators start at zero).
-                    #[cfg(not(feature = "fast-math"))]
-                    Mode::Stochastic => lif::stochastic_spike(
-                        *u,
-                        p.v_th,
-                        p.base_sigma,
-                        vs,
-                        p.sigma_floor,
-                        rng.next_u32(),
-                    ),
-                    #[cfg(feature = "fast-math")]
-                    Mode::Stochastic => {
-                        let sigma = if need_var {
-                            escape_sigma(p.base_sigma, vs, p.sigma_floor)
-                        } else {
-                            const_sigma
-                        };
-                        let rho = firing_probability(*u, p.v_th, sigma);
-                        lif::bernoulli_spike(rho, rng.next_u32())
-                    }
-                };
-                if o {
-                    push_spike(new_spikes, &mut n, i);
-                }
-            };
+        let mut nn = Neurons {
+            p: *p,
+            mode,
+            prev: prev_spikes,
+            pi: 0,
+            out: new_spikes,
+            n: 0,
+            rng: rng.clone(),
+        };
         let (blocks, tail) = u[..n_out].split_at_mut(n_out - n_out % BLOCK_F32);
         for (b, ub) in blocks.chunks_exact_mut(BLOCK_F32).enumerate() {
             let i0 = b * BLOCK_F32;
             let (cur, vs) = sum_block_f32::<BLOCK_F32, _>(mu, var, n_out, i0, input.clone());
             for (k, u) in ub.iter_mut().enumerate() {
-                neuron(i0 + k, u, cur[k], vs[k], rng);
+                nn.fire_f32(i0 + k, u, cur[k], vs[k]);
             }
         }
         let i0 = blocks.len();
         for (k, u) in tail.iter_mut().enumerate() {
             let (cur, vs) = sum_block_f32::<1, _>(mu, var, n_out, i0 + k, input.clone());
-            neuron(i0 + k, u, cur[0], vs[0], rng);
+            nn.fire_f32(i0 + k, u, cur[0], vs[0]);
         }
-        n
+        *rng = nn.rng;
+        nn.n
     }
 
     fn logit(p: &NeuronParams, count: u16) -> f32 {
