@@ -268,7 +268,8 @@ impl Potential for f32 {
 }
 
 /// Sum the `B` weight codes (and σ² codes through `lut`) starting at neuron `i0` over the active rows.
-#[inline(always)]
+/// Not inlined, for the same reason as [`sum_block_f32`].
+#[inline(never)]
 fn sum_block_fixed<const B: usize, I: Iterator<Item = usize> + Clone>(
     layer: &LayerView<'_>,
     lut: Option<&[u32; 16]>,
@@ -331,6 +332,40 @@ fn sum_block_fixed<const B: usize, I: Iterator<Item = usize> + Clone>(
     (acc, vs)
 }
 
+/// Per-step constants of a fixed-point layer.
+#[derive(Clone, Copy)]
+struct FixedStep {
+    p: FixedParams,
+    shift: u8,
+    sq: q::SigmaSquares,
+    const_inv: q::InvSigma,
+    need_var: bool,
+}
+
+impl Neurons<'_, FixedStep> {
+    /// Membrane, then the firing rule, for neuron `i` with its code sum and σ² sum (Q8.24 bits).
+    #[inline(always)]
+    fn fire_fixed(&mut self, i: usize, u: &mut I16F16, code_sum: i32, vs: u32) {
+        let c = self.p;
+        let spiked_prev = self.spiked_prev(i);
+        let current = q::current_from_codes(code_sum, c.shift);
+        *u = q::membrane(*u, spiked_prev, c.p.tau, current);
+        let o = match self.mode {
+            Mode::Deterministic => q::deterministic_spike(*u, c.p.v_th),
+            Mode::Stochastic => {
+                let inv = if c.need_var {
+                    q::escape_inv_sigma(c.sq, U8F24::from_bits(vs))
+                } else {
+                    c.const_inv
+                };
+                let rho = q::firing_probability(*u, c.p.v_th, inv);
+                q::bernoulli_spike(rho, self.rng.next_u32())
+            }
+        };
+        self.push(i, o);
+    }
+}
+
 impl Potential for I16F16 {
     const NUMERIC: Numeric = Numeric::Fixed;
     type Params = FixedParams;
@@ -369,47 +404,36 @@ impl Potential for I16F16 {
         let sq = q::SigmaSquares::new(p.base_sigma, p.sigma_floor);
         // A point-estimate layer's σ⁻¹ is the same for every neuron: one inverse root per step.
         let const_inv = q::escape_inv_sigma(sq, U8F24::ZERO);
-        let mut prev = prev_spikes.iter().peekable();
-        let mut n = 0;
-        let mut neuron =
-            |i: usize, u: &mut I16F16, code_sum: i32, vs: u32, rng: &mut Xoshiro128PlusPlus| {
-                let spiked_prev = prev.next_if(|&&s| usize::from(s) == i).is_some();
-                *u = q::membrane(
-                    *u,
-                    spiked_prev,
-                    p.tau,
-                    q::current_from_codes(code_sum, shift),
-                );
-                let o = match mode {
-                    Mode::Deterministic => q::deterministic_spike(*u, p.v_th),
-                    Mode::Stochastic => {
-                        let inv = if need_var {
-                            q::escape_inv_sigma(sq, U8F24::from_bits(vs))
-                        } else {
-                            const_inv
-                        };
-                        let rho = q::firing_probability(*u, p.v_th, inv);
-                        q::bernoulli_spike(rho, rng.next_u32())
-                    }
-                };
-                if o {
-                    push_spike(new_spikes, &mut n, i);
-                }
-            };
+        let mut nn = Neurons {
+            p: FixedStep {
+                p: *p,
+                shift,
+                sq,
+                const_inv,
+                need_var,
+            },
+            mode,
+            prev: prev_spikes,
+            pi: 0,
+            out: new_spikes,
+            n: 0,
+            rng: rng.clone(),
+        };
         let (blocks, tail) = u[..n_out].split_at_mut(n_out - n_out % BLOCK_FIXED);
         for (b, ub) in blocks.chunks_exact_mut(BLOCK_FIXED).enumerate() {
             let i0 = b * BLOCK_FIXED;
             let (acc, vs) = sum_block_fixed::<BLOCK_FIXED, _>(layer, lut, i0, input.clone());
             for (k, u) in ub.iter_mut().enumerate() {
-                neuron(i0 + k, u, acc[k], vs[k], rng);
+                nn.fire_fixed(i0 + k, u, acc[k], vs[k]);
             }
         }
         let i0 = blocks.len();
         for (k, u) in tail.iter_mut().enumerate() {
             let (acc, vs) = sum_block_fixed::<1, _>(layer, lut, i0 + k, input.clone());
-            neuron(i0 + k, u, acc[0], vs[0], rng);
+            nn.fire_fixed(i0 + k, u, acc[0], vs[0]);
         }
-        n
+        *rng = nn.rng;
+        nn.n
     }
 
     fn logit(p: &FixedParams, count: u16) -> I16F16 {
