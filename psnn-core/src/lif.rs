@@ -87,6 +87,37 @@ pub fn stochastic_spike(
     exact_stochastic_spike(u, v_th, base_sigma, var_sum, sigma_floor, r)
 }
 
+/// [`stochastic_spike`] before the variance sum is known: `Some(o)` when `o` is its result for **every**
+/// `var_sum` in `[0, var_bound]` (then the sum need not be computed at all), `None` otherwise.
+///
+/// A VCL layer's variance sums are small next to σ₀² (σ² moves by ≈ 1 % in the trained model), so the
+/// range of `w = (u − V_th)²/σ²` is narrow and nearly every draw is decided. Sound because σ², hence `w`
+/// and its table bin, is monotone in `var_sum` and the bin bounds are monotone in `w` (`lif/decide.rs`).
+#[inline(always)]
+#[must_use]
+pub fn stochastic_spike_if_decided(
+    u: f32,
+    v_th: f32,
+    base_sigma: f32,
+    var_bound: f32,
+    sigma_floor: f32,
+    r: u32,
+) -> Option<bool> {
+    let d = u - v_th;
+    let b2 = base_sigma * base_sigma;
+    let f2 = sigma_floor * sigma_floor;
+    let lo = b2 + 0.0;
+    let hi = b2 + var_bound;
+    let s2_lo = if lo > f2 { lo } else { f2 };
+    let s2_hi = if hi > f2 { hi } else { f2 };
+    if s2_lo >= decide::MIN_S2 {
+        let dd = d * d;
+        decide::decide_range(dd / s2_hi, dd / s2_lo, d < 0.0, r >> 8)
+    } else {
+        None
+    }
+}
+
 /// The composition itself, out of line: it runs for ≈ 1 % of the draws.
 #[inline(never)]
 fn exact_stochastic_spike(
@@ -318,5 +349,41 @@ mod tests {
         }
         // Most draws are decided by the table (the exact route is for draws near ρ).
         assert!(exact_route < n / 20, "exact route {exact_route} of {n}");
+    }
+
+    /// When the range form decides, the decision holds for every variance sum in the range (tried at
+    /// both ends and inside), and the range form decides most draws for trained-model-like ranges.
+    #[test]
+    fn range_decision_holds_for_every_variance_sum() {
+        let mut x = 0x2545_F491_4F6C_DD1Du64;
+        let mut next = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        let (mut decided, n) = (0u32, 200_000u32);
+        for _ in 0..n {
+            let a = next();
+            let u = ((a >> 8) as u32 as f32 / 4_294_967_296.0 - 0.5) * 4.0;
+            let b = [0.25f32, 0.0, 0.1][(a % 3) as usize];
+            let fl = [0.001f32, 0.05][((a >> 2) % 2) as usize];
+            let bound = [0.0f32, 6.6e-4, 0.01, 0.5][((a >> 4) % 4) as usize];
+            let r = next() as u32;
+            for r in [r, r & 0xFF00_00FF, r | 0x00FF_FF00] {
+                if let Some(o) = stochastic_spike_if_decided(u, 1.0, b, bound, fl, r) {
+                    decided += 1;
+                    for f in [0.0f32, 0.25, 0.5, 0.999, 1.0] {
+                        let vs = bound * f;
+                        assert_eq!(
+                            o,
+                            composed(u, 1.0, b, vs, fl, r),
+                            "u={u} b={b} vs={vs} r={r:#x}"
+                        );
+                    }
+                }
+            }
+        }
+        assert!(decided > 3 * n * 9 / 10, "decided {decided} of {}", 3 * n);
     }
 }

@@ -161,10 +161,52 @@ impl<P> Neurons<'_, P> {
     }
 }
 
+/// A layer's variances for summing one neuron's on demand, and the bound on every neuron's sum.
+#[cfg_attr(feature = "fast-math", allow(dead_code))]
+struct LazyVar<'v, I> {
+    var: &'v [u8],
+    n_out: usize,
+    input: I,
+    bound: f32,
+}
+
+#[cfg_attr(feature = "fast-math", allow(dead_code))]
+impl<I: Iterator<Item = usize> + Clone> LazyVar<'_, I> {
+    /// Neuron `i`'s variance sum: the same additions in the same order as the block sums.
+    #[inline(never)]
+    fn sum(&self, i: usize) -> f32 {
+        let mut vs = 0.0f32;
+        for j in self.input.clone() {
+            let off = 4 * (j * self.n_out + i);
+            vs += self.var.get(off..off + 4).map_or(0.0, word);
+        }
+        vs
+    }
+}
+
+/// An upper bound on an f32 sum of `n` variances each `≤ var_max`: the rounded sum is at most
+/// `n·var_max·(1 + 2⁻²⁴)ⁿ ≤ 1.004·n·var_max` for `n ≤ 2¹⁶`; the bound adds 1/64 (and is +∞ beyond 2¹⁶).
+#[cfg_attr(feature = "fast-math", allow(dead_code))]
+#[inline(always)]
+fn var_sum_bound(var_max: f32, n: usize) -> f32 {
+    if n > 1 << 16 {
+        return f32::INFINITY;
+    }
+    (n as f32 * var_max) * (1.0 + 1.0 / 64.0)
+}
+
 impl Neurons<'_, NeuronParams> {
-    /// Membrane, then the firing rule, for neuron `i` with its current and variance sum.
+    /// Membrane, then the firing rule, for neuron `i` with its current and variance sum (`vs`, or on
+    /// demand from `lazy`).
     #[inline(always)]
-    fn fire_f32(&mut self, i: usize, u: &mut f32, current: f32, vs: f32) {
+    fn fire_f32<I: Iterator<Item = usize> + Clone>(
+        &mut self,
+        i: usize,
+        u: &mut f32,
+        current: f32,
+        vs: f32,
+        lazy: Option<&LazyVar<'_, I>>,
+    ) {
         let p = self.p;
         let spiked_prev = self.spiked_prev(i);
         *u = lif::membrane(*u, spiked_prev, p.tau, current);
@@ -172,16 +214,27 @@ impl Neurons<'_, NeuronParams> {
             Mode::Deterministic => lif::deterministic_spike(*u, p.v_th),
             // `vs` is 0.0 without variances (the accumulators start at zero).
             #[cfg(not(feature = "fast-math"))]
-            Mode::Stochastic => lif::stochastic_spike(
-                *u,
-                p.v_th,
-                p.base_sigma,
-                vs,
-                p.sigma_floor,
-                self.rng.next_u32(),
-            ),
+            Mode::Stochastic => {
+                let r = self.rng.next_u32();
+                match lazy {
+                    None => lif::stochastic_spike(*u, p.v_th, p.base_sigma, vs, p.sigma_floor, r),
+                    Some(lazy) => lif::stochastic_spike_if_decided(
+                        *u,
+                        p.v_th,
+                        p.base_sigma,
+                        lazy.bound,
+                        p.sigma_floor,
+                        r,
+                    )
+                    .unwrap_or_else(|| {
+                        let vs = lazy.sum(i);
+                        lif::stochastic_spike(*u, p.v_th, p.base_sigma, vs, p.sigma_floor, r)
+                    }),
+                }
+            }
             #[cfg(feature = "fast-math")]
             Mode::Stochastic => {
+                let _ = lazy;
                 let sigma = lif::fast::escape_sigma(p.base_sigma, vs, p.sigma_floor);
                 let rho = lif::fast::firing_probability(*u, p.v_th, sigma);
                 lif::bernoulli_spike(rho, self.rng.next_u32())
@@ -221,6 +274,18 @@ impl Potential for f32 {
         let need_var = layer.has_variance() && mode == Mode::Stochastic;
         let (mu, var) = layer.raw();
         let var = var.filter(|_| need_var);
+        // A stochastic VCL layer sums a neuron's variances only when the draw is not decided for every
+        // variance sum up to the layer's bound (`lif::stochastic_spike_if_decided`): most never are.
+        #[cfg(not(feature = "fast-math"))]
+        let lazy = var.map(|var| LazyVar {
+            var,
+            n_out,
+            input: input.clone(),
+            bound: var_sum_bound(layer.var_max_f32(), input.clone().count()),
+        });
+        #[cfg(feature = "fast-math")]
+        let lazy: Option<LazyVar<'_, I>> = None;
+        let var = var.filter(|_| lazy.is_none());
         let mut nn = Neurons {
             p: *p,
             mode,
@@ -235,13 +300,13 @@ impl Potential for f32 {
             let i0 = b * BLOCK_F32;
             let (cur, vs) = sum_block_f32::<BLOCK_F32, _>(mu, var, n_out, i0, input.clone());
             for (k, u) in ub.iter_mut().enumerate() {
-                nn.fire_f32(i0 + k, u, cur[k], vs[k]);
+                nn.fire_f32(i0 + k, u, cur[k], vs[k], lazy.as_ref());
             }
         }
         let i0 = blocks.len();
         for (k, u) in tail.iter_mut().enumerate() {
             let (cur, vs) = sum_block_f32::<1, _>(mu, var, n_out, i0 + k, input.clone());
-            nn.fire_f32(i0 + k, u, cur[0], vs[0]);
+            nn.fire_f32(i0 + k, u, cur[0], vs[0], lazy.as_ref());
         }
         *rng = nn.rng;
         nn.n

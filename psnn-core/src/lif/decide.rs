@@ -155,3 +155,57 @@ pub(crate) fn decide(w: f32, below: bool, u24: u32) -> Option<bool> {
     }
     None
 }
+
+/// Like [`decide`] for every `w ∈ [w_min, w_max]` at once: `Some(spike)` only when the table gives that
+/// decision for the whole range. Sound because a larger `w` never has a larger slot-bound: `A_hi` and
+/// `A_lo` do not increase with the slot, and the slot does not decrease with `w`.
+#[inline(always)]
+pub(crate) fn decide_range(w_min: f32, w_max: f32, below: bool, u24: u32) -> Option<bool> {
+    let [_, hi] = *BOUNDS.get(slot(w_min)?)?;
+    let [lo, _] = *BOUNDS.get(slot(w_max)?)?;
+    if below {
+        if u24 >= hi {
+            return Some(false);
+        }
+        if u24 < lo {
+            return Some(true);
+        }
+    } else {
+        if u24 < (1 << 24) - hi.min(1 << 24) {
+            return Some(true);
+        }
+        if u24 >= (1 << 24) - lo {
+            return Some(false);
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The premise of [`decide_range`]: both bounds never increase with the slot; and each bin's
+    /// bounds bracket the exact logistic at the bin's centre.
+    #[test]
+    fn bounds_are_monotone_and_bracket_the_logistic() {
+        for k in 1..SLOTS {
+            assert!(BOUNDS[k][0] <= BOUNDS[k - 1][0], "A_lo rises at slot {k}");
+            assert!(BOUNDS[k][1] <= BOUNDS[k - 1][1], "A_hi rises at slot {k}");
+            assert!(BOUNDS[k][0] < BOUNDS[k][1]);
+        }
+        for k in 1..SLOTS - 1 {
+            // Bin k covers 2^E·[1 + m/8, 1 + (m + 1)/8) with E = −8 + (k − 1)/8, m = (k − 1) mod 8.
+            let (e, m) = ((k - 1) / 8, (k - 1) % 8);
+            let w = 2f64.powi(-8 + e as i32) * (1.0 + (m as f64 + 0.5) / 8.0);
+            let a = Q24 / (1.0 + w.sqrt().exp());
+            assert!(
+                f64::from(BOUNDS[k][0]) <= a && a <= f64::from(BOUNDS[k][1]),
+                "slot {k}"
+            );
+        }
+        assert_eq!(slot(0.0), Some(0));
+        assert_eq!(slot(f32::INFINITY), Some(SLOTS - 1));
+        assert_eq!(slot(f32::NAN), None);
+    }
+}

@@ -15,6 +15,8 @@ pub struct LayerView<'a> {
     n_out: usize,
     shift: u8,
     var_e0: u8,
+    /// Bits of the largest variance (f32 layers; 0 without variances or for fixed layers).
+    var_max_bits: u32,
     mu: &'a [u8],
     var: Option<&'a [u8]>,
 }
@@ -26,6 +28,7 @@ impl<'a> LayerView<'a> {
         n_out: 0,
         shift: 0,
         var_e0: 0,
+        var_max_bits: 0,
         mu: &[],
         var: None,
     };
@@ -55,12 +58,13 @@ impl<'a> LayerView<'a> {
         if mu.len() != mu_len || var.is_some_and(|v| Some(v.len()) != var_len) {
             return Err(DecodeError::BadLength);
         }
-        let view = LayerView {
+        let mut view = LayerView {
             numeric,
             n_in,
             n_out,
             shift,
             var_e0,
+            var_max_bits: 0,
             mu,
             var,
         };
@@ -77,6 +81,14 @@ impl<'a> LayerView<'a> {
                 if shift != 0 || var_e0 != 0 {
                     return Err(DecodeError::InvalidValue);
                 }
+                // Non-negative floats order like their bits (−0 folded to +0): no float compare, so the
+                // fixed path's decoder links no soft-float routine.
+                view.var_max_bits = var.map_or(0, |v| {
+                    v.chunks_exact(4)
+                        .map(|c| word(c).to_bits() & 0x7FFF_FFFF)
+                        .max()
+                        .unwrap_or(0)
+                });
             }
             Numeric::Fixed => {
                 if shift > MAX_SHIFT {
@@ -103,6 +115,13 @@ impl<'a> LayerView<'a> {
     #[must_use]
     pub fn has_variance(&self) -> bool {
         self.var.is_some()
+    }
+
+    /// The largest weight variance of an f32 layer (0 without variances or for a fixed layer): with the
+    /// number of active inputs it bounds every neuron's variance sum before any is computed.
+    #[must_use]
+    pub fn var_max_f32(&self) -> f32 {
+        f32::from_bits(self.var_max_bits)
     }
 
     /// Fixed weight scale: `w = q·2^−shift` (0 for f32 layers).
