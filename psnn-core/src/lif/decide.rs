@@ -194,7 +194,7 @@ mod tests {
             assert!(BOUNDS[k][1] <= BOUNDS[k - 1][1], "A_hi rises at slot {k}");
             assert!(BOUNDS[k][0] < BOUNDS[k][1]);
         }
-        for k in 1..SLOTS - 1 {
+        for (k, &[lo, hi]) in BOUNDS.iter().enumerate().take(SLOTS - 1).skip(1) {
             // Bin k covers 2^E·[1 + m/8, 1 + (m + 1)/8) with E = −8 + (k − 1)/8, m = (k − 1) mod 8.
             let (e, m) = ((k - 1) / 8, (k - 1) % 8);
             let w = 2f64.powi(-8 + e as i32) * (1.0 + (m as f64 + 0.5) / 8.0);
