@@ -199,10 +199,7 @@ mod tests {
             let (e, m) = ((k - 1) / 8, (k - 1) % 8);
             let w = 2f64.powi(-8 + e as i32) * (1.0 + (m as f64 + 0.5) / 8.0);
             let a = Q24 / (1.0 + w.sqrt().exp());
-            assert!(
-                f64::from(BOUNDS[k][0]) <= a && a <= f64::from(BOUNDS[k][1]),
-                "slot {k}"
-            );
+            assert!(f64::from(lo) <= a && a <= f64::from(hi), "slot {k}");
         }
         assert_eq!(slot(0.0), Some(0));
         assert_eq!(slot(f32::INFINITY), Some(SLOTS - 1));
