@@ -87,34 +87,49 @@ pub fn stochastic_spike(
     exact_stochastic_spike(u, v_th, base_sigma, var_sum, sigma_floor, r)
 }
 
-/// [`stochastic_spike`] before the variance sum is known: `Some(o)` when `o` is its result for **every**
-/// `var_sum` in `[0, var_bound]` (then the sum need not be computed at all), `None` otherwise.
+/// [`stochastic_spike`] before the variance sum is known, for one layer step: [`SigmaRange::decide`]
+/// gives `Some(o)` when `o` is its result for **every** `var_sum` in `[0, var_bound]` (then the sum need
+/// not be computed at all), `None` otherwise.
 ///
 /// A VCL layer's variance sums are small next to σ₀² (σ² moves by ≈ 1 % in the trained model), so the
 /// range of `w = (u − V_th)²/σ²` is narrow and nearly every draw is decided. Sound because σ², hence `w`
 /// and its table bin, is monotone in `var_sum` and the bin bounds are monotone in `w` (`lif/decide.rs`).
-#[inline(always)]
-#[must_use]
-pub fn stochastic_spike_if_decided(
-    u: f32,
-    v_th: f32,
-    base_sigma: f32,
-    var_bound: f32,
-    sigma_floor: f32,
-    r: u32,
-) -> Option<bool> {
-    let d = u - v_th;
-    let b2 = base_sigma * base_sigma;
-    let f2 = sigma_floor * sigma_floor;
-    let lo = b2 + 0.0;
-    let hi = b2 + var_bound;
-    let s2_lo = if lo > f2 { lo } else { f2 };
-    let s2_hi = if hi > f2 { hi } else { f2 };
-    if s2_lo >= decide::MIN_S2 {
+/// The two divisions become multiplications by reciprocals computed once, rounded outward by 2⁻²⁰
+/// so that they still bound the exact route's `w` from below and above.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SigmaRange {
+    inv_min: f32,
+    inv_max: f32,
+    usable: bool,
+}
+
+impl SigmaRange {
+    /// The range for variance sums in `[0, var_bound]` (`var_bound = 0` for a point-estimate layer).
+    #[must_use]
+    pub fn new(base_sigma: f32, var_bound: f32, sigma_floor: f32) -> Self {
+        let b2 = base_sigma * base_sigma;
+        let f2 = sigma_floor * sigma_floor;
+        let (lo, hi) = (b2 + 0.0, b2 + var_bound);
+        let s2_lo = if lo > f2 { lo } else { f2 };
+        let s2_hi = if hi > f2 { hi } else { f2 };
+        SigmaRange {
+            inv_min: (1.0 / s2_hi) * (1.0 - 1.0 / 1_048_576.0),
+            inv_max: (1.0 / s2_lo) * (1.0 + 1.0 / 1_048_576.0),
+            usable: (decide::MIN_S2..=f32::MAX).contains(&s2_lo),
+        }
+    }
+
+    /// `Some(stochastic_spike(u, v_th, σ₀, var_sum, σ_floor, r))` if that is the same for every
+    /// `var_sum` in the range; `None` if the variance sum matters (or the inputs are special values).
+    #[inline(always)]
+    #[must_use]
+    pub fn decide(&self, u: f32, v_th: f32, r: u32) -> Option<bool> {
+        if !self.usable {
+            return None;
+        }
+        let d = u - v_th;
         let dd = d * d;
-        decide::decide_range(dd / s2_hi, dd / s2_lo, d < 0.0, r >> 8)
-    } else {
-        None
+        decide::decide_range(dd * self.inv_min, dd * self.inv_max, d < 0.0, r >> 8)
     }
 }
 
@@ -368,13 +383,17 @@ mod tests {
             let u = ((a >> 8) as u32 as f32 / 4_294_967_296.0 - 0.5) * 4.0;
             let b = [0.25f32, 0.0, 0.1][(a % 3) as usize];
             let fl = [0.001f32, 0.05][((a >> 2) % 2) as usize];
-            let bound = [0.0f32, 6.6e-4, 0.01, 0.5][((a >> 4) % 4) as usize];
+            let bound = [0.0f32, 6.6e-4, 0.01, 0.5, f32::INFINITY][((a >> 4) % 5) as usize];
             let r = next() as u32;
             for r in [r, r & 0xFF00_00FF, r | 0x00FF_FF00] {
-                if let Some(o) = stochastic_spike_if_decided(u, 1.0, b, bound, fl, r) {
+                if let Some(o) = SigmaRange::new(b, bound, fl).decide(u, 1.0, r) {
                     decided += 1;
                     for f in [0.0f32, 0.25, 0.5, 0.999, 1.0] {
-                        let vs = bound * f;
+                        let vs = if bound.is_finite() {
+                            bound * f
+                        } else {
+                            1e30 * f
+                        };
                         assert_eq!(
                             o,
                             composed(u, 1.0, b, vs, fl, r),
@@ -384,6 +403,6 @@ mod tests {
                 }
             }
         }
-        assert!(decided > 3 * n * 9 / 10, "decided {decided} of {}", 3 * n);
+        assert!(decided > 3 * n * 7 / 10, "decided {decided} of {}", 3 * n);
     }
 }

@@ -161,13 +161,12 @@ impl<P> Neurons<'_, P> {
     }
 }
 
-/// A layer's variances for summing one neuron's on demand, and the bound on every neuron's sum.
+/// A layer's variances, for summing one neuron's on demand.
 #[cfg_attr(feature = "fast-math", allow(dead_code))]
 struct LazyVar<'v, I> {
     var: &'v [u8],
     n_out: usize,
     input: I,
-    bound: f32,
 }
 
 #[cfg_attr(feature = "fast-math", allow(dead_code))]
@@ -199,48 +198,60 @@ impl Neurons<'_, NeuronParams> {
     /// Membrane, then the firing rule, for neuron `i` with its current and variance sum (`vs`, or on
     /// demand from `lazy`).
     #[inline(always)]
-    fn fire_f32<I: Iterator<Item = usize> + Clone>(
+    fn fire_f32<I: Iterator<Item = usize> + Clone, R>(
         &mut self,
         i: usize,
         u: &mut f32,
         current: f32,
         vs: f32,
+        range: &R,
         lazy: Option<&LazyVar<'_, I>>,
-    ) {
+    ) where
+        R: DecideRange,
+    {
         let p = self.p;
         let spiked_prev = self.spiked_prev(i);
         *u = lif::membrane(*u, spiked_prev, p.tau, current);
         let o = match self.mode {
             Mode::Deterministic => lif::deterministic_spike(*u, p.v_th),
-            // `vs` is 0.0 without variances (the accumulators start at zero).
             #[cfg(not(feature = "fast-math"))]
             Mode::Stochastic => {
                 let r = self.rng.next_u32();
-                match lazy {
-                    None => lif::stochastic_spike(*u, p.v_th, p.base_sigma, vs, p.sigma_floor, r),
-                    Some(lazy) => lif::stochastic_spike_if_decided(
-                        *u,
-                        p.v_th,
-                        p.base_sigma,
-                        lazy.bound,
-                        p.sigma_floor,
-                        r,
-                    )
-                    .unwrap_or_else(|| {
-                        let vs = lazy.sum(i);
-                        lif::stochastic_spike(*u, p.v_th, p.base_sigma, vs, p.sigma_floor, r)
-                    }),
-                }
+                range.decide(*u, p.v_th, r).unwrap_or_else(|| {
+                    // `vs` is 0.0 when not summed (the accumulators start at zero).
+                    let vs = lazy.map_or(vs, |l| l.sum(i));
+                    lif::stochastic_spike(*u, p.v_th, p.base_sigma, vs, p.sigma_floor, r)
+                })
             }
             #[cfg(feature = "fast-math")]
             Mode::Stochastic => {
-                let _ = lazy;
+                let _ = (lazy, range);
                 let sigma = lif::fast::escape_sigma(p.base_sigma, vs, p.sigma_floor);
                 let rho = lif::fast::firing_probability(*u, p.v_th, sigma);
                 lif::bernoulli_spike(rho, self.rng.next_u32())
             }
         };
         self.push(i, o);
+    }
+}
+
+/// [`lif::SigmaRange`] where it is used; `()` under `fast-math` (which keeps micromath's ρ everywhere).
+trait DecideRange {
+    #[allow(dead_code)]
+    fn decide(&self, u: f32, v_th: f32, r: u32) -> Option<bool>;
+}
+
+impl DecideRange for lif::SigmaRange {
+    #[inline(always)]
+    fn decide(&self, u: f32, v_th: f32, r: u32) -> Option<bool> {
+        lif::SigmaRange::decide(self, u, v_th, r)
+    }
+}
+
+impl DecideRange for () {
+    #[inline(always)]
+    fn decide(&self, _: f32, _: f32, _: u32) -> Option<bool> {
+        None
     }
 }
 
@@ -275,16 +286,23 @@ impl Potential for f32 {
         let (mu, var) = layer.raw();
         let var = var.filter(|_| need_var);
         // A stochastic VCL layer sums a neuron's variances only when the draw is not decided for every
-        // variance sum up to the layer's bound (`lif::stochastic_spike_if_decided`): most never are.
+        // variance sum up to the layer's bound (`lif::SigmaRange`): most never are.
         #[cfg(not(feature = "fast-math"))]
         let lazy = var.map(|var| LazyVar {
             var,
             n_out,
             input: input.clone(),
-            bound: var_sum_bound(layer.var_max_f32(), input.clone().count()),
         });
+        #[cfg(not(feature = "fast-math"))]
+        let range = lif::SigmaRange::new(
+            p.base_sigma,
+            var.map_or(0.0, |_| {
+                var_sum_bound(layer.var_max_f32(), input.clone().count())
+            }),
+            p.sigma_floor,
+        );
         #[cfg(feature = "fast-math")]
-        let lazy: Option<LazyVar<'_, I>> = None;
+        let (lazy, range): (Option<LazyVar<'_, I>>, ()) = (None, ());
         let var = var.filter(|_| lazy.is_none());
         let mut nn = Neurons {
             p: *p,
@@ -300,13 +318,13 @@ impl Potential for f32 {
             let i0 = b * BLOCK_F32;
             let (cur, vs) = sum_block_f32::<BLOCK_F32, _>(mu, var, n_out, i0, input.clone());
             for (k, u) in ub.iter_mut().enumerate() {
-                nn.fire_f32(i0 + k, u, cur[k], vs[k], lazy.as_ref());
+                nn.fire_f32(i0 + k, u, cur[k], vs[k], &range, lazy.as_ref());
             }
         }
         let i0 = blocks.len();
         for (k, u) in tail.iter_mut().enumerate() {
             let (cur, vs) = sum_block_f32::<1, _>(mu, var, n_out, i0 + k, input.clone());
-            nn.fire_f32(i0 + k, u, cur[0], vs[0], lazy.as_ref());
+            nn.fire_f32(i0 + k, u, cur[0], vs[0], &range, lazy.as_ref());
         }
         *rng = nn.rng;
         nn.n

@@ -130,8 +130,9 @@ pub(crate) fn slot(w: f32) -> Option<usize> {
     if b > 0x7F80_0000 {
         return None;
     }
-    let k = (b >> (23 - MANT_BITS)) as i32 - ((127 + LOW_EXP) << MANT_BITS);
-    Some((k + 1).clamp(0, SLOTS as i32 - 1) as usize)
+    // Fine bin k + 1 for exponent-and-top-mantissa bits 8·(127 + LOW_EXP) + k; below → 0, above → last.
+    let first = (((127 + LOW_EXP) as u32) << MANT_BITS) - 1;
+    Some(((b >> (23 - MANT_BITS)).saturating_sub(first) as usize).min(SLOTS - 1))
 }
 
 /// `Some(spike)` when the draw `u24 = r >> 8` decides the spike for every ρ the bin allows, else `None`.
