@@ -85,18 +85,22 @@ fn sum_block_f32<const B: usize, I: Iterator<Item = usize>>(
     n_out: usize,
     i0: usize,
     input: I,
-) -> ([f32; B], [f32; B]) {
+    vs: &mut [f32; B],
+) -> [f32; B] {
+    // The variance sums are written only when summed here (the caller's `vs` stays zero otherwise),
+    // so the common call returns just the 8 currents in registers.
     let mut cur = [0.0f32; B];
-    let mut vs = [0.0f32; B];
     match var {
         Some(var) => {
+            let mut acc = [0.0f32; B];
             for j in input {
                 let off = 4 * (j * n_out + i0);
                 if let (Some(w), Some(v)) = (mu.get(off..off + 4 * B), var.get(off..off + 4 * B)) {
                     add_f32(&mut cur, w);
-                    add_f32(&mut vs, v);
+                    add_f32(&mut acc, v);
                 }
             }
+            *vs = acc;
         }
         None => {
             for j in input {
@@ -107,7 +111,7 @@ fn sum_block_f32<const B: usize, I: Iterator<Item = usize>>(
             }
         }
     }
-    (cur, vs)
+    cur
 }
 
 /// `acc[k] += f32(w[4k..4k + 4])` for k in `0..B` (B = 8 or 1), unrolled by hand.
@@ -314,16 +318,18 @@ impl Potential for f32 {
             rng: rng.clone(),
         };
         let (blocks, tail) = u[..n_out].split_at_mut(n_out - n_out % BLOCK_F32);
+        let mut vs = [0.0f32; BLOCK_F32];
         for (b, ub) in blocks.chunks_exact_mut(BLOCK_F32).enumerate() {
             let i0 = b * BLOCK_F32;
-            let (cur, vs) = sum_block_f32::<BLOCK_F32, _>(mu, var, n_out, i0, input.clone());
+            let cur = sum_block_f32(mu, var, n_out, i0, input.clone(), &mut vs);
             for (k, u) in ub.iter_mut().enumerate() {
                 nn.fire_f32(i0 + k, u, cur[k], vs[k], &range, lazy.as_ref());
             }
         }
         let i0 = blocks.len();
+        let mut vs = [0.0f32; 1];
         for (k, u) in tail.iter_mut().enumerate() {
-            let (cur, vs) = sum_block_f32::<1, _>(mu, var, n_out, i0 + k, input.clone());
+            let cur = sum_block_f32(mu, var, n_out, i0 + k, input.clone(), &mut vs);
             nn.fire_f32(i0 + k, u, cur[0], vs[0], &range, lazy.as_ref());
         }
         *rng = nn.rng;
