@@ -98,36 +98,61 @@ pub fn stochastic_spike(
 /// so that they still bound the exact route's `w` from below and above.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SigmaRange {
+    v_th: f32,
     inv_min: f32,
     inv_max: f32,
     usable: bool,
+    /// Potentials `u ≤ u_far` are far below threshold: every `w` of theirs is in a bin whose `A_hi` is at
+    /// most `u24_far` (−∞: shortcut off).
+    u_far: f32,
+    u24_far: u32,
 }
 
 impl SigmaRange {
-    /// The range for variance sums in `[0, var_bound]` (`var_bound = 0` for a point-estimate layer).
+    /// The range for threshold `v_th` and variance sums in `[0, var_bound]` (`var_bound = 0` for a
+    /// point-estimate layer).
     #[must_use]
-    pub fn new(base_sigma: f32, var_bound: f32, sigma_floor: f32) -> Self {
+    pub fn new(v_th: f32, base_sigma: f32, var_bound: f32, sigma_floor: f32) -> Self {
         let b2 = base_sigma * base_sigma;
         let f2 = sigma_floor * sigma_floor;
         let (lo, hi) = (b2 + 0.0, b2 + var_bound);
         let s2_lo = if lo > f2 { lo } else { f2 };
         let s2_hi = if hi > f2 { hi } else { f2 };
-        SigmaRange {
+        let mut range = SigmaRange {
+            v_th,
             inv_min: (1.0 / s2_hi) * (1.0 - 1.0 / 1_048_576.0),
             inv_max: (1.0 / s2_lo) * (1.0 + 1.0 / 1_048_576.0),
             usable: (decide::MIN_S2..=f32::MAX).contains(&s2_lo),
+            u_far: f32::NEG_INFINITY,
+            u24_far: u32::MAX,
+        };
+        // Far-below shortcut: a candidate u_far ≈ V_th − √(W/inv_min), kept only if the very operations
+        // of `decide` map it to w ≥ W; every smaller u then does too (each rounded step is monotone).
+        let w_far = decide::FAR_W;
+        if range.usable && range.inv_min > 0.0 {
+            let u_far = v_th - f32math::sqrt(w_far / range.inv_min) * (1.0 + 1.0 / 256.0);
+            let d = u_far - v_th;
+            if d < 0.0 && (d * d) * range.inv_min >= w_far {
+                range.u_far = u_far;
+                range.u24_far = decide::far_hi();
+            }
         }
+        range
     }
 
     /// `Some(stochastic_spike(u, v_th, σ₀, var_sum, σ_floor, r))` if that is the same for every
     /// `var_sum` in the range; `None` if the variance sum matters (or the inputs are special values).
     #[inline(always)]
     #[must_use]
-    pub fn decide(&self, u: f32, v_th: f32, r: u32) -> Option<bool> {
+    pub fn decide(&self, u: f32, r: u32) -> Option<bool> {
+        // Exactly what `decide_range` answers for these u and draws, without computing w.
+        if u <= self.u_far && (r >> 8) >= self.u24_far {
+            return Some(false);
+        }
         if !self.usable {
             return None;
         }
-        let d = u - v_th;
+        let d = u - self.v_th;
         let dd = d * d;
         decide::decide_range(dd * self.inv_min, dd * self.inv_max, d < 0.0, r >> 8)
     }
@@ -386,7 +411,7 @@ mod tests {
             let bound = [0.0f32, 6.6e-4, 0.01, 0.5, f32::INFINITY][((a >> 4) % 5) as usize];
             let r = next() as u32;
             for r in [r, r & 0xFF00_00FF, r | 0x00FF_FF00] {
-                if let Some(o) = SigmaRange::new(b, bound, fl).decide(u, 1.0, r) {
+                if let Some(o) = SigmaRange::new(1.0, b, bound, fl).decide(u, r) {
                     decided += 1;
                     for f in [0.0f32, 0.25, 0.5, 0.999, 1.0] {
                         let vs = if bound.is_finite() {

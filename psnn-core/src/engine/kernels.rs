@@ -221,7 +221,7 @@ impl Neurons<'_, NeuronParams> {
             #[cfg(not(feature = "fast-math"))]
             Mode::Stochastic => {
                 let r = self.rng.next_u32();
-                range.decide(*u, p.v_th, r).unwrap_or_else(|| {
+                range.decide(*u, r).unwrap_or_else(|| {
                     // `vs` is 0.0 when not summed (the accumulators start at zero).
                     let vs = lazy.map_or(vs, |l| l.sum(i));
                     lif::stochastic_spike(*u, p.v_th, p.base_sigma, vs, p.sigma_floor, r)
@@ -242,19 +242,19 @@ impl Neurons<'_, NeuronParams> {
 /// [`lif::SigmaRange`] where it is used; `()` under `fast-math` (which keeps micromath's ρ everywhere).
 trait DecideRange {
     #[allow(dead_code)]
-    fn decide(&self, u: f32, v_th: f32, r: u32) -> Option<bool>;
+    fn decide(&self, u: f32, r: u32) -> Option<bool>;
 }
 
 impl DecideRange for lif::SigmaRange {
     #[inline(always)]
-    fn decide(&self, u: f32, v_th: f32, r: u32) -> Option<bool> {
-        lif::SigmaRange::decide(self, u, v_th, r)
+    fn decide(&self, u: f32, r: u32) -> Option<bool> {
+        lif::SigmaRange::decide(self, u, r)
     }
 }
 
 impl DecideRange for () {
     #[inline(always)]
-    fn decide(&self, _: f32, _: f32, _: u32) -> Option<bool> {
+    fn decide(&self, _: f32, _: u32) -> Option<bool> {
         None
     }
 }
@@ -299,6 +299,7 @@ impl Potential for f32 {
         });
         #[cfg(not(feature = "fast-math"))]
         let range = lif::SigmaRange::new(
+            p.v_th,
             p.base_sigma,
             var.map_or(0.0, |_| {
                 var_sum_bound(layer.var_max_f32(), input.clone().count())

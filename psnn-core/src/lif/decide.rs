@@ -157,6 +157,15 @@ pub(crate) fn decide(w: f32, below: bool, u24: u32) -> Option<bool> {
     None
 }
 
+/// `w` from which on [`super::SigmaRange`] settles "silent" by one comparison of `u` (|z| ≥ 2).
+pub(crate) const FAR_W: f32 = 4.0;
+
+/// `A_hi` of the bin that starts at [`FAR_W`]: the largest `A_hi` of any `w ≥ FAR_W`.
+#[inline]
+pub(crate) fn far_hi() -> u32 {
+    slot(FAR_W).and_then(|k| BOUNDS.get(k)).map_or(0, |b| b[1])
+}
+
 /// Like [`decide`] for every `w ∈ [w_min, w_max]` at once: `Some(spike)` only when the table gives that
 /// decision for the whole range. Sound because a larger `w` never has a larger slot-bound: `A_hi` and
 /// `A_lo` do not increase with the slot, and the slot does not decrease with `w`.
