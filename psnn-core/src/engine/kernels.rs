@@ -429,13 +429,41 @@ struct FixedStep {
     shift: u8,
     sq: q::SigmaSquares,
     const_inv: q::InvSigma,
-    need_var: bool,
+    far: q::FarBelow,
+}
+
+/// A fixed layer's σ² codes and their Q8.24 values, for summing one neuron's on demand.
+struct LazyCodes<'v, 'm, I> {
+    layer: &'v LayerView<'m>,
+    lut: &'v [u32; 16],
+    input: I,
+}
+
+impl<I: Iterator<Item = usize> + Clone> LazyCodes<'_, '_, I> {
+    /// Neuron `i`'s σ² sum: the same saturating additions in the same order as the block sums.
+    #[inline(never)]
+    fn sum(&self, i: usize) -> u32 {
+        let n_out = self.layer.n_out();
+        let mut vs = 0u32;
+        for j in self.input.clone() {
+            let c = self.layer.var_code_at(j * n_out + i);
+            vs = vs.saturating_add(self.lut.get(usize::from(c & 15)).copied().unwrap_or(0));
+        }
+        vs
+    }
 }
 
 impl Neurons<'_, FixedStep> {
-    /// Membrane, then the firing rule, for neuron `i` with its code sum and σ² sum (Q8.24 bits).
+    /// Membrane, then the firing rule, for neuron `i` with its code sum; its σ² sum (VCL layers) is
+    /// computed only when the far-below shortcut does not settle the draw.
     #[inline(always)]
-    fn fire_fixed(&mut self, i: usize, u: &mut I16F16, code_sum: i32, vs: u32) {
+    fn fire_fixed<I: Iterator<Item = usize> + Clone>(
+        &mut self,
+        i: usize,
+        u: &mut I16F16,
+        code_sum: i32,
+        lazy: Option<&LazyCodes<'_, '_, I>>,
+    ) {
         let c = self.p;
         let spiked_prev = self.spiked_prev(i);
         let current = q::current_from_codes(code_sum, c.shift);
@@ -443,13 +471,16 @@ impl Neurons<'_, FixedStep> {
         let o = match self.mode {
             Mode::Deterministic => q::deterministic_spike(*u, c.p.v_th),
             Mode::Stochastic => {
-                let inv = if c.need_var {
-                    q::escape_inv_sigma(c.sq, U8F24::from_bits(vs))
+                let r = self.rng.next_u32();
+                if c.far.silent(*u, r) {
+                    false
                 } else {
-                    c.const_inv
-                };
-                let rho = q::firing_probability(*u, c.p.v_th, inv);
-                q::bernoulli_spike(rho, self.rng.next_u32())
+                    let inv = match lazy {
+                        Some(l) => q::escape_inv_sigma(c.sq, U8F24::from_bits(l.sum(i))),
+                        None => c.const_inv,
+                    };
+                    q::bernoulli_spike(q::firing_probability(*u, c.p.v_th, inv), r)
+                }
             }
         };
         self.push(i, o);
@@ -490,17 +521,35 @@ impl Potential for I16F16 {
         } else {
             [0; 16]
         };
-        let lut = Some(&lut).filter(|_| need_var);
         let sq = q::SigmaSquares::new(p.base_sigma, p.sigma_floor);
         // A point-estimate layer's σ⁻¹ is the same for every neuron: one inverse root per step.
         let const_inv = q::escape_inv_sigma(sq, U8F24::ZERO);
+        // σ² sums are computed per neuron on demand (`q::FarBelow` settles most neurons without one):
+        // bounded by the count of active inputs times the largest code's σ² (saturating, like the sums).
+        let far = if mode == Mode::Stochastic {
+            let bound = if need_var {
+                let n = u32::try_from(input.clone().count()).unwrap_or(u32::MAX);
+                n.saturating_mul(lut.iter().copied().max().unwrap_or(0))
+            } else {
+                0
+            };
+            q::FarBelow::new(p.v_th, q::escape_inv_sigma(sq, U8F24::from_bits(bound)))
+        } else {
+            q::FarBelow::new(p.v_th, q::InvSigma { m: 0, shift: 0 })
+        };
+        let lazy = Some(LazyCodes {
+            layer,
+            lut: &lut,
+            input: input.clone(),
+        })
+        .filter(|_| need_var);
         let mut nn = Neurons {
             p: FixedStep {
                 p: *p,
                 shift,
                 sq,
                 const_inv,
-                need_var,
+                far,
             },
             mode,
             prev: prev_spikes,
@@ -512,15 +561,15 @@ impl Potential for I16F16 {
         let (blocks, tail) = u[..n_out].split_at_mut(n_out - n_out % BLOCK_FIXED);
         for (b, ub) in blocks.chunks_exact_mut(BLOCK_FIXED).enumerate() {
             let i0 = b * BLOCK_FIXED;
-            let (acc, vs) = sum_block_fixed::<BLOCK_FIXED, _>(layer, lut, i0, input.clone());
+            let (acc, _) = sum_block_fixed::<BLOCK_FIXED, _>(layer, None, i0, input.clone());
             for (k, u) in ub.iter_mut().enumerate() {
-                nn.fire_fixed(i0 + k, u, acc[k], vs[k]);
+                nn.fire_fixed(i0 + k, u, acc[k], lazy.as_ref());
             }
         }
         let i0 = blocks.len();
         for (k, u) in tail.iter_mut().enumerate() {
-            let (acc, vs) = sum_block_fixed::<1, _>(layer, lut, i0 + k, input.clone());
-            nn.fire_fixed(i0 + k, u, acc[0], vs[0]);
+            let (acc, _) = sum_block_fixed::<1, _>(layer, None, i0 + k, input.clone());
+            nn.fire_fixed(i0 + k, u, acc[0], lazy.as_ref());
         }
         *rng = nn.rng;
         nn.n
