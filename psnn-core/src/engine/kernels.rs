@@ -6,6 +6,11 @@
 //! the contract's sequence `I = ((0 + μ_j1) + μ_j2) + …`. Then per neuron σ, membrane, ρ and the spike,
 //! in index order (so the random draws keep their order). No accumulator vector in RAM; a step costs
 //! `O(n_out·(1 + active))`. A point-estimate layer's σ (σ⁻¹ in fixed point) is computed once per step.
+//!
+//! Stochastic mode decides most spikes without ρ (`lif::SigmaRange`, `lif::fixed::FarBelow`: exact, the
+//! same spike the contract's composition gives), so a VCL neuron's variance sum — needed only when the
+//! draw falls near ρ — is computed on demand for that neuron (same additions, same order) instead of
+//! for every neuron in the block sums.
 
 use super::Mode;
 use crate::lif::{self, fixed as q};
