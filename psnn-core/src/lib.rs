@@ -5,6 +5,8 @@
 //! 1. **Neuron** ([`lif`]): Eq. 1 membrane `u(t) = τ·u(t−1)·(1 − o(t−1)) + I(t)`, the escape noise
 //!    `σ_i(t) = max(sqrt(σ₀² + Σ_j σ²_ij·o_j(t)), σ_floor)` (Alg. 1 line 9 with a base term), Eq. 4
 //!    `ρ = 1/(1 + e^−(u−V_th)/σ)` and Eq. 5 `o ~ Bernoulli(ρ)`; in f32 and in fixed point ([`lif::fixed`]).
+//!    The engine draws first and decides most spikes exactly without ρ ([`lif::stochastic_spike`],
+//!    [`lif::SigmaRange`], [`lif::fixed::FarBelow`]): the same spikes, no exp/√ for nearly every neuron.
 //! 2. **Random stream** ([`rng`]): xoshiro128++, one `next_u32` per neuron per step, stochastic mode only.
 //! 3. **Layer and network** ([`engine`]): event-driven — a step touches only the weight rows of the inputs
 //!    that spiked, so its cost follows the spike count; hidden layers pass on their spike lists.
