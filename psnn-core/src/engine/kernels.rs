@@ -108,9 +108,10 @@ fn sum_block_f32<const B: usize, I: Iterator<Item = usize>>(
             *vs = acc;
         }
         None => {
+            // Row start by one multiply-add; `get(off..)` then `get(..4B)` needs no overflow check.
+            let (stride, base) = (4 * n_out, 4 * i0);
             for j in input {
-                let off = 4 * (j * n_out + i0);
-                if let Some(w) = mu.get(off..off + 4 * B) {
+                if let Some(w) = mu.get(j * stride + base..).and_then(|r| r.get(..4 * B)) {
                     add_f32(&mut cur, w);
                 }
             }
