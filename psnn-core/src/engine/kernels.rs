@@ -6,6 +6,11 @@
 //! the contract's sequence `I = ((0 + μ_j1) + μ_j2) + …`. Then per neuron σ, membrane, ρ and the spike,
 //! in index order (so the random draws keep their order). No accumulator vector in RAM; a step costs
 //! `O(n_out·(1 + active))`. A point-estimate layer's σ (σ⁻¹ in fixed point) is computed once per step.
+//!
+//! Stochastic mode decides most spikes without ρ (`lif::SigmaRange`, `lif::fixed::FarBelow`: exact, the
+//! same spike the contract's composition gives), so a VCL neuron's variance sum — needed only when the
+//! draw falls near ρ — is computed on demand for that neuron (same additions, same order) instead of
+//! for every neuron in the block sums.
 
 use super::Mode;
 use crate::lif::{self, fixed as q};
@@ -29,6 +34,8 @@ pub trait Potential:
     const NUMERIC: Numeric;
     /// Neuron parameters in this path's representation.
     type Params: Copy + core::fmt::Debug;
+    /// All-zero parameters (of an engine bound to no model).
+    const ZERO_PARAMS: Self::Params;
     /// Read the parameters from a model of matching numeric.
     fn params(model: &Model<'_>) -> Self::Params;
     /// Advance one layer by one timestep; writes the new spike indices into `new_spikes` and returns
@@ -73,37 +80,44 @@ const BLOCK_FIXED: usize = 8;
 
 /// Sum the `B` weights (and variances) starting at neuron `i0` over the active rows, f32.
 /// The per-row adds are written out ([`add_f32`]) so that they unroll even at `opt-level = "s"` and the
-/// accumulators stay in registers.
-#[inline(always)]
+/// accumulators stay in registers. Not inlined: inside the neuron loop the 16 accumulators competed with
+/// the inlined neuron's constants for the FPU registers and spilled on every row; a call per block of 8
+/// neurons is cheaper.
+#[inline(never)]
 fn sum_block_f32<const B: usize, I: Iterator<Item = usize>>(
     mu: &[u8],
     var: Option<&[u8]>,
     n_out: usize,
     i0: usize,
     input: I,
-) -> ([f32; B], [f32; B]) {
+    vs: &mut [f32; B],
+) -> [f32; B] {
+    // The variance sums are written only when summed here (the caller's `vs` stays zero otherwise),
+    // so the common call returns just the 8 currents in registers.
     let mut cur = [0.0f32; B];
-    let mut vs = [0.0f32; B];
     match var {
         Some(var) => {
+            let mut acc = [0.0f32; B];
             for j in input {
                 let off = 4 * (j * n_out + i0);
                 if let (Some(w), Some(v)) = (mu.get(off..off + 4 * B), var.get(off..off + 4 * B)) {
                     add_f32(&mut cur, w);
-                    add_f32(&mut vs, v);
+                    add_f32(&mut acc, v);
                 }
             }
+            *vs = acc;
         }
         None => {
+            // Row start by one multiply-add; `get(off..)` then `get(..4B)` needs no overflow check.
+            let (stride, base) = (4 * n_out, 4 * i0);
             for j in input {
-                let off = 4 * (j * n_out + i0);
-                if let Some(w) = mu.get(off..off + 4 * B) {
+                if let Some(w) = mu.get(j * stride + base..).and_then(|r| r.get(..4 * B)) {
                     add_f32(&mut cur, w);
                 }
             }
         }
     }
-    (cur, vs)
+    cur
 }
 
 /// `acc[k] += f32(w[4k..4k + 4])` for k in `0..B` (B = 8 or 1), unrolled by hand.
@@ -126,9 +140,141 @@ fn add_f32<const B: usize>(acc: &mut [f32; B], w: &[u8]) {
     }
 }
 
+/// The per-neuron half of a layer step: parameters, the layer's previous spikes, the new spike list and
+/// a local copy of the random stream (written back after the layer, so its state stays in registers).
+/// A plain struct with an always-inlined method rather than a closure: at `opt-level = "s"` LLVM kept
+/// the closure out of line (a call, spills and parameter reloads per neuron).
+struct Neurons<'s, P> {
+    p: P,
+    mode: Mode,
+    prev: &'s [u8],
+    pi: usize,
+    out: &'s mut [u8],
+    n: usize,
+    rng: Xoshiro128PlusPlus,
+}
+
+impl<P> Neurons<'_, P> {
+    /// Whether neuron `i` spiked at the previous step (`i` visited in ascending order).
+    #[inline(always)]
+    fn spiked_prev(&mut self, i: usize) -> bool {
+        let hit = self.prev.get(self.pi).is_some_and(|&s| usize::from(s) == i);
+        self.pi += usize::from(hit);
+        hit
+    }
+
+    #[inline(always)]
+    fn push(&mut self, i: usize, o: bool) {
+        if o {
+            push_spike(self.out, &mut self.n, i);
+        }
+    }
+}
+
+/// A layer's variances, for summing one neuron's on demand.
+#[cfg_attr(feature = "fast-math", allow(dead_code))]
+struct LazyVar<'v, I> {
+    var: &'v [u8],
+    n_out: usize,
+    input: I,
+}
+
+#[cfg_attr(feature = "fast-math", allow(dead_code))]
+impl<I: Iterator<Item = usize> + Clone> LazyVar<'_, I> {
+    /// Neuron `i`'s variance sum: the same additions in the same order as the block sums.
+    #[inline(never)]
+    fn sum(&self, i: usize) -> f32 {
+        let mut vs = 0.0f32;
+        for j in self.input.clone() {
+            let off = 4 * (j * self.n_out + i);
+            vs += self.var.get(off..off + 4).map_or(0.0, word);
+        }
+        vs
+    }
+}
+
+/// An upper bound on an f32 sum of `n` variances each `≤ var_max`: the rounded sum is at most
+/// `n·var_max·(1 + 2⁻²⁴)ⁿ ≤ 1.004·n·var_max` for `n ≤ 2¹⁶`; the bound adds 1/64 (and is +∞ beyond 2¹⁶).
+#[cfg_attr(feature = "fast-math", allow(dead_code))]
+#[inline(always)]
+fn var_sum_bound(var_max: f32, n: usize) -> f32 {
+    if n > 1 << 16 {
+        return f32::INFINITY;
+    }
+    (n as f32 * var_max) * (1.0 + 1.0 / 64.0)
+}
+
+impl Neurons<'_, NeuronParams> {
+    /// Membrane, then the firing rule, for neuron `i` with its current and variance sum (`vs`, or on
+    /// demand from `lazy`).
+    #[inline(always)]
+    fn fire_f32<I: Iterator<Item = usize> + Clone, R>(
+        &mut self,
+        i: usize,
+        u: &mut f32,
+        current: f32,
+        vs: f32,
+        range: &R,
+        lazy: Option<&LazyVar<'_, I>>,
+    ) where
+        R: DecideRange,
+    {
+        let p = self.p;
+        let spiked_prev = self.spiked_prev(i);
+        *u = lif::membrane(*u, spiked_prev, p.tau, current);
+        let o = match self.mode {
+            Mode::Deterministic => lif::deterministic_spike(*u, p.v_th),
+            #[cfg(not(feature = "fast-math"))]
+            Mode::Stochastic => {
+                let r = self.rng.next_u32();
+                range.decide(*u, r).unwrap_or_else(|| {
+                    // `vs` is 0.0 when not summed (the accumulators start at zero).
+                    let vs = lazy.map_or(vs, |l| l.sum(i));
+                    lif::stochastic_spike(*u, p.v_th, p.base_sigma, vs, p.sigma_floor, r)
+                })
+            }
+            #[cfg(feature = "fast-math")]
+            Mode::Stochastic => {
+                let _ = (lazy, range);
+                let sigma = lif::fast::escape_sigma(p.base_sigma, vs, p.sigma_floor);
+                let rho = lif::fast::firing_probability(*u, p.v_th, sigma);
+                lif::bernoulli_spike(rho, self.rng.next_u32())
+            }
+        };
+        self.push(i, o);
+    }
+}
+
+/// [`lif::SigmaRange`] where it is used; `()` under `fast-math` (which keeps micromath's ρ everywhere).
+trait DecideRange {
+    #[allow(dead_code)]
+    fn decide(&self, u: f32, r: u32) -> Option<bool>;
+}
+
+impl DecideRange for lif::SigmaRange {
+    #[inline(always)]
+    fn decide(&self, u: f32, r: u32) -> Option<bool> {
+        lif::SigmaRange::decide(self, u, r)
+    }
+}
+
+impl DecideRange for () {
+    #[inline(always)]
+    fn decide(&self, _: f32, _: u32) -> Option<bool> {
+        None
+    }
+}
+
 impl Potential for f32 {
     const NUMERIC: Numeric = Numeric::F32;
     type Params = NeuronParams;
+    const ZERO_PARAMS: NeuronParams = NeuronParams {
+        tau: 0.0,
+        v_th: 0.0,
+        lambda: 0.0,
+        base_sigma: 0.0,
+        sigma_floor: 0.0,
+    };
 
     fn params(model: &Model<'_>) -> NeuronParams {
         model.params()
@@ -149,48 +295,52 @@ impl Potential for f32 {
         let need_var = layer.has_variance() && mode == Mode::Stochastic;
         let (mu, var) = layer.raw();
         let var = var.filter(|_| need_var);
-        #[cfg(feature = "fast-math")]
-        use lif::fast::{escape_sigma, firing_probability};
+        // A stochastic VCL layer sums a neuron's variances only when the draw is not decided for every
+        // variance sum up to the layer's bound (`lif::SigmaRange`): most never are.
         #[cfg(not(feature = "fast-math"))]
-        use lif::{escape_sigma, firing_probability};
-        // Without variances vs = 0 for every neuron, so σ is one value per step (same bits as per neuron).
-        let const_sigma = escape_sigma(p.base_sigma, 0.0, p.sigma_floor);
-        let mut prev = prev_spikes.iter().peekable();
-        let mut n = 0;
-        let mut neuron =
-            |i: usize, u: &mut f32, current: f32, vs: f32, rng: &mut Xoshiro128PlusPlus| {
-                let spiked_prev = prev.next_if(|&&s| usize::from(s) == i).is_some();
-                *u = lif::membrane(*u, spiked_prev, p.tau, current);
-                let o = match mode {
-                    Mode::Deterministic => lif::deterministic_spike(*u, p.v_th),
-                    Mode::Stochastic => {
-                        let sigma = if need_var {
-                            escape_sigma(p.base_sigma, vs, p.sigma_floor)
-                        } else {
-                            const_sigma
-                        };
-                        let rho = firing_probability(*u, p.v_th, sigma);
-                        lif::bernoulli_spike(rho, rng.next_u32())
-                    }
-                };
-                if o {
-                    push_spike(new_spikes, &mut n, i);
-                }
-            };
+        let lazy = var.map(|var| LazyVar {
+            var,
+            n_out,
+            input: input.clone(),
+        });
+        #[cfg(not(feature = "fast-math"))]
+        let range = lif::SigmaRange::new(
+            p.v_th,
+            p.base_sigma,
+            var.map_or(0.0, |_| {
+                var_sum_bound(layer.var_max_f32(), input.clone().count())
+            }),
+            p.sigma_floor,
+        );
+        #[cfg(feature = "fast-math")]
+        let (lazy, range): (Option<LazyVar<'_, I>>, ()) = (None, ());
+        let var = var.filter(|_| lazy.is_none());
+        let mut nn = Neurons {
+            p: *p,
+            mode,
+            prev: prev_spikes,
+            pi: 0,
+            out: new_spikes,
+            n: 0,
+            rng: rng.clone(),
+        };
         let (blocks, tail) = u[..n_out].split_at_mut(n_out - n_out % BLOCK_F32);
+        let mut vs = [0.0f32; BLOCK_F32];
         for (b, ub) in blocks.chunks_exact_mut(BLOCK_F32).enumerate() {
             let i0 = b * BLOCK_F32;
-            let (cur, vs) = sum_block_f32::<BLOCK_F32, _>(mu, var, n_out, i0, input.clone());
+            let cur = sum_block_f32(mu, var, n_out, i0, input.clone(), &mut vs);
             for (k, u) in ub.iter_mut().enumerate() {
-                neuron(i0 + k, u, cur[k], vs[k], rng);
+                nn.fire_f32(i0 + k, u, cur[k], vs[k], &range, lazy.as_ref());
             }
         }
         let i0 = blocks.len();
+        let mut vs = [0.0f32; 1];
         for (k, u) in tail.iter_mut().enumerate() {
-            let (cur, vs) = sum_block_f32::<1, _>(mu, var, n_out, i0 + k, input.clone());
-            neuron(i0 + k, u, cur[0], vs[0], rng);
+            let cur = sum_block_f32(mu, var, n_out, i0 + k, input.clone(), &mut vs);
+            nn.fire_f32(i0 + k, u, cur[0], vs[0], &range, lazy.as_ref());
         }
-        n
+        *rng = nn.rng;
+        nn.n
     }
 
     fn logit(p: &NeuronParams, count: u16) -> f32 {
@@ -214,7 +364,8 @@ impl Potential for f32 {
 }
 
 /// Sum the `B` weight codes (and σ² codes through `lut`) starting at neuron `i0` over the active rows.
-#[inline(always)]
+/// Not inlined, for the same reason as [`sum_block_f32`].
+#[inline(never)]
 fn sum_block_fixed<const B: usize, I: Iterator<Item = usize> + Clone>(
     layer: &LayerView<'_>,
     lut: Option<&[u32; 16]>,
@@ -277,9 +428,81 @@ fn sum_block_fixed<const B: usize, I: Iterator<Item = usize> + Clone>(
     (acc, vs)
 }
 
+/// Per-step constants of a fixed-point layer.
+#[derive(Clone, Copy)]
+struct FixedStep {
+    p: FixedParams,
+    shift: u8,
+    sq: q::SigmaSquares,
+    const_inv: q::InvSigma,
+    far: q::FarBelow,
+}
+
+/// A fixed layer's σ² codes and their Q8.24 values, for summing one neuron's on demand.
+struct LazyCodes<'v, 'm, I> {
+    layer: &'v LayerView<'m>,
+    lut: &'v [u32; 16],
+    input: I,
+}
+
+impl<I: Iterator<Item = usize> + Clone> LazyCodes<'_, '_, I> {
+    /// Neuron `i`'s σ² sum: the same saturating additions in the same order as the block sums.
+    #[inline(never)]
+    fn sum(&self, i: usize) -> u32 {
+        let n_out = self.layer.n_out();
+        let mut vs = 0u32;
+        for j in self.input.clone() {
+            let c = self.layer.var_code_at(j * n_out + i);
+            vs = vs.saturating_add(self.lut.get(usize::from(c & 15)).copied().unwrap_or(0));
+        }
+        vs
+    }
+}
+
+impl Neurons<'_, FixedStep> {
+    /// Membrane, then the firing rule, for neuron `i` with its code sum; its σ² sum (VCL layers) is
+    /// computed only when the far-below shortcut does not settle the draw.
+    #[inline(always)]
+    fn fire_fixed<I: Iterator<Item = usize> + Clone>(
+        &mut self,
+        i: usize,
+        u: &mut I16F16,
+        code_sum: i32,
+        lazy: Option<&LazyCodes<'_, '_, I>>,
+    ) {
+        let c = self.p;
+        let spiked_prev = self.spiked_prev(i);
+        let current = q::current_from_codes(code_sum, c.shift);
+        *u = q::membrane(*u, spiked_prev, c.p.tau, current);
+        let o = match self.mode {
+            Mode::Deterministic => q::deterministic_spike(*u, c.p.v_th),
+            Mode::Stochastic => {
+                let r = self.rng.next_u32();
+                if c.far.silent(*u, r) {
+                    false
+                } else {
+                    let inv = match lazy {
+                        Some(l) => q::escape_inv_sigma(c.sq, U8F24::from_bits(l.sum(i))),
+                        None => c.const_inv,
+                    };
+                    q::bernoulli_spike(q::firing_probability(*u, c.p.v_th, inv), r)
+                }
+            }
+        };
+        self.push(i, o);
+    }
+}
+
 impl Potential for I16F16 {
     const NUMERIC: Numeric = Numeric::Fixed;
     type Params = FixedParams;
+    const ZERO_PARAMS: FixedParams = FixedParams {
+        tau: I16F16::ZERO,
+        v_th: I16F16::ZERO,
+        lambda: I16F16::ZERO,
+        base_sigma: I16F16::ZERO,
+        sigma_floor: I16F16::ZERO,
+    };
 
     fn params(model: &Model<'_>) -> FixedParams {
         model.fixed_params()
@@ -304,51 +527,58 @@ impl Potential for I16F16 {
         } else {
             [0; 16]
         };
-        let lut = Some(&lut).filter(|_| need_var);
         let sq = q::SigmaSquares::new(p.base_sigma, p.sigma_floor);
         // A point-estimate layer's σ⁻¹ is the same for every neuron: one inverse root per step.
         let const_inv = q::escape_inv_sigma(sq, U8F24::ZERO);
-        let mut prev = prev_spikes.iter().peekable();
-        let mut n = 0;
-        let mut neuron =
-            |i: usize, u: &mut I16F16, code_sum: i32, vs: u32, rng: &mut Xoshiro128PlusPlus| {
-                let spiked_prev = prev.next_if(|&&s| usize::from(s) == i).is_some();
-                *u = q::membrane(
-                    *u,
-                    spiked_prev,
-                    p.tau,
-                    q::current_from_codes(code_sum, shift),
-                );
-                let o = match mode {
-                    Mode::Deterministic => q::deterministic_spike(*u, p.v_th),
-                    Mode::Stochastic => {
-                        let inv = if need_var {
-                            q::escape_inv_sigma(sq, U8F24::from_bits(vs))
-                        } else {
-                            const_inv
-                        };
-                        let rho = q::firing_probability(*u, p.v_th, inv);
-                        q::bernoulli_spike(rho, rng.next_u32())
-                    }
-                };
-                if o {
-                    push_spike(new_spikes, &mut n, i);
-                }
+        // σ² sums are computed per neuron on demand (`q::FarBelow` settles most neurons without one):
+        // bounded by the count of active inputs times the largest code's σ² (saturating, like the sums).
+        let far = if mode == Mode::Stochastic {
+            let bound = if need_var {
+                let n = u32::try_from(input.clone().count()).unwrap_or(u32::MAX);
+                n.saturating_mul(lut.iter().copied().max().unwrap_or(0))
+            } else {
+                0
             };
+            q::FarBelow::new(p.v_th, q::escape_inv_sigma(sq, U8F24::from_bits(bound)))
+        } else {
+            q::FarBelow::new(p.v_th, q::InvSigma { m: 0, shift: 0 })
+        };
+        let lazy = Some(LazyCodes {
+            layer,
+            lut: &lut,
+            input: input.clone(),
+        })
+        .filter(|_| need_var);
+        let mut nn = Neurons {
+            p: FixedStep {
+                p: *p,
+                shift,
+                sq,
+                const_inv,
+                far,
+            },
+            mode,
+            prev: prev_spikes,
+            pi: 0,
+            out: new_spikes,
+            n: 0,
+            rng: rng.clone(),
+        };
         let (blocks, tail) = u[..n_out].split_at_mut(n_out - n_out % BLOCK_FIXED);
         for (b, ub) in blocks.chunks_exact_mut(BLOCK_FIXED).enumerate() {
             let i0 = b * BLOCK_FIXED;
-            let (acc, vs) = sum_block_fixed::<BLOCK_FIXED, _>(layer, lut, i0, input.clone());
+            let (acc, _) = sum_block_fixed::<BLOCK_FIXED, _>(layer, None, i0, input.clone());
             for (k, u) in ub.iter_mut().enumerate() {
-                neuron(i0 + k, u, acc[k], vs[k], rng);
+                nn.fire_fixed(i0 + k, u, acc[k], lazy.as_ref());
             }
         }
         let i0 = blocks.len();
         for (k, u) in tail.iter_mut().enumerate() {
-            let (acc, vs) = sum_block_fixed::<1, _>(layer, lut, i0 + k, input.clone());
-            neuron(i0 + k, u, acc[0], vs[0], rng);
+            let (acc, _) = sum_block_fixed::<1, _>(layer, None, i0 + k, input.clone());
+            nn.fire_fixed(i0 + k, u, acc[0], lazy.as_ref());
         }
-        n
+        *rng = nn.rng;
+        nn.n
     }
 
     fn logit(p: &FixedParams, count: u16) -> I16F16 {
