@@ -12,6 +12,7 @@
 use super::config::PsnnConfig;
 use super::forward::{ActiveSource, Forward, LayerTape};
 use super::network::{Layer, Network};
+use crate::ann::gemm::{gemm, Op};
 use crate::data::SpikeTrain;
 
 /// Gradient of one layer: w.r.t. μ and (Gaussian layers) w.r.t. σ² (not log σ²).
@@ -97,47 +98,32 @@ pub fn cross_entropy(counts: &[u32], label: usize, lambda: f32) -> (f32, Vec<f32
     (loss, grad)
 }
 
-/// `out[t·n_in + j] += Σ_i rows[j·n + i] · g[t·n + i]` for the listed timesteps: the input gradient
-/// `G·Wᵀ`, tiled over 4 timesteps × 8 lanes so each weight row is loaded once per 4 steps (fixed
-/// summation order, so deterministic).
-fn add_input_grad(
+/// `out[t·n_in + j] = Σ_i rows[j·n + i] · g[t·n + i]` (+ `out` when `accumulate`) for the steps
+/// `steps`: the input gradient `G·Wᵀ` as one sgemm (matrixmultiply, runtime AVX2/FMA dispatch; its
+/// summation order depends only on the shapes, so it is deterministic for any thread count). Rows of
+/// steps outside the range are left untouched.
+fn input_grad(
     g: &[f32],
     rows: &[f32],
     n: usize,
     n_in: usize,
-    steps: &[usize],
+    steps: std::ops::Range<usize>,
+    accumulate: bool,
     out: &mut [f32],
 ) {
-    const L: usize = 8;
-    let body = n - n % L;
-    for block in steps.chunks(4) {
-        let mut ts = [block[0]; 4];
-        ts[..block.len()].copy_from_slice(block);
-        let gs: [&[f32]; 4] = ts.map(|t| &g[t * n..t * n + n]);
-        for j in 0..n_in {
-            let r = &rows[j * n..j * n + n];
-            let mut acc = [[0.0f32; L]; 4];
-            let mut c = 0;
-            while c < body {
-                let w = &r[c..c + L];
-                for (a, gt) in acc.iter_mut().zip(&gs) {
-                    let gg = &gt[c..c + L];
-                    for l in 0..L {
-                        a[l] += w[l] * gg[l];
-                    }
-                }
-                c += L;
-            }
-            for (k, &t) in block.iter().enumerate() {
-                let a = &acc[k];
-                let mut v = ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]));
-                for i in body..n {
-                    v += r[i] * gs[k][i];
-                }
-                out[t * n_in + j] += v;
-            }
-        }
-    }
+    let m = steps.len();
+    gemm(
+        m,
+        n_in,
+        n,
+        1.0,
+        &g[steps.start * n..steps.end * n],
+        Op::N,
+        rows,
+        Op::T,
+        if accumulate { 1.0 } else { 0.0 },
+        &mut out[steps.start * n_in..steps.end * n_in],
+    );
 }
 
 /// BPTT through one layer given `g_out[t * n_out + i] = ∂L/∂o_i(t)`. Accumulates weight gradients
@@ -145,7 +131,7 @@ fn add_input_grad(
 ///
 /// Three phases: (1) the membrane recurrence backwards in time gives `∂L/∂I(t)` and `∂L/∂S(t)`
 /// (it does not depend on the inputs' gradients); (2) weight gradients, event-driven over the active
-/// inputs only; (3) input gradients as one tiled matrix product.
+/// inputs only; (3) input gradients as one matrix product (sgemm) per weight buffer.
 #[allow(clippy::too_many_arguments)]
 fn layer_backward(
     layer: &Layer,
@@ -224,9 +210,14 @@ fn layer_backward(
     if let Some(gi) = g_in {
         gi.clear();
         gi.resize(steps * n_in, 0.0);
-        add_input_grad(&s.gu, &layer.mu, n, n_in, &s.live, gi);
-        if let Some(var) = &layer.var {
-            add_input_grad(&s.gs, var, n, n_in, &s.live, gi);
+        // Steps between the first and last live one (rows of dead steps in between are zero and
+        // contribute exactly zero).
+        if let (Some(&first), Some(&last)) = (s.live.first(), s.live.last()) {
+            let range = first..last + 1;
+            input_grad(&s.gu, &layer.mu, n, n_in, range.clone(), false, gi);
+            if let Some(var) = &layer.var {
+                input_grad(&s.gs, var, n, n_in, range, true, gi);
+            }
         }
     }
 }

@@ -134,29 +134,51 @@ fn step<R: rand::Rng + ?Sized>(
     } else {
         (&u_hist[(t - 1) * n..], &o_hist[(t - 1) * n..])
     };
-    for i in 0..n {
-        let (up, op) = if t == 0 {
-            (0.0, false)
-        } else {
-            (u_prev[i], o_prev[i] != 0)
-        };
-        let sigma = if has_var {
-            lif::escape_sigma(p.base_sigma, vacc[i], p.sigma_floor)
-        } else {
-            const_sigma
-        };
-        let u = lif::membrane(up, op, p.tau, acc[i]);
-        let rho = lif::firing_probability(u, p.v_th, sigma);
-        let o = match rng {
-            Some(r) => lif::bernoulli_spike(rho, r.next_u32()),
-            None => lif::deterministic_spike(u, p.v_th),
-        };
-        u_cur[i] = u;
-        rho_cur[i] = rho;
-        sigma_cur[i] = sigma;
-        o_cur[i] = o as u8;
-        if o {
-            tape.idx.push(i as u16);
+    // Each neuron's ops run in the contract's order (σ → u → ρ → spike), but in separate passes over
+    // the neurons: the neurons are independent, so the values are the same, and the short loops
+    // overlap the long dependency chains of `sqrt`/`exp` across neurons (or vectorise).
+    if has_var {
+        for (s, &v) in sigma_cur.iter_mut().zip(&vacc[..n]) {
+            *s = lif::escape_sigma(p.base_sigma, v, p.sigma_floor);
+        }
+    } else {
+        sigma_cur.fill(const_sigma);
+    }
+    if t == 0 {
+        for (u, &a) in u_cur.iter_mut().zip(&acc[..n]) {
+            *u = lif::membrane(0.0, false, p.tau, a);
+        }
+    } else {
+        for (((u, &a), &up), &op) in u_cur
+            .iter_mut()
+            .zip(&acc[..n])
+            .zip(&u_prev[..n])
+            .zip(&o_prev[..n])
+        {
+            *u = lif::membrane(up, op != 0, p.tau, a);
+        }
+    }
+    for ((r, &u), &s) in rho_cur.iter_mut().zip(&*u_cur).zip(&*sigma_cur) {
+        *r = lif::firing_probability(u, p.v_th, s);
+    }
+    match rng {
+        Some(r) => {
+            for (i, (o, &rho)) in o_cur.iter_mut().zip(&*rho_cur).enumerate() {
+                let spike = lif::bernoulli_spike(rho, r.next_u32());
+                *o = spike as u8;
+                if spike {
+                    tape.idx.push(i as u16);
+                }
+            }
+        }
+        None => {
+            for (i, (o, &u)) in o_cur.iter_mut().zip(&*u_cur).enumerate() {
+                let spike = lif::deterministic_spike(u, p.v_th);
+                *o = spike as u8;
+                if spike {
+                    tape.idx.push(i as u16);
+                }
+            }
         }
     }
     tape.offsets.push(tape.idx.len() as u32);
