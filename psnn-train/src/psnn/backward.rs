@@ -149,43 +149,55 @@ fn layer_backward(
     let (tau, v_th, floor) = (cfg.tau, cfg.v_th, cfg.sigma_floor);
     let flush = cfg.flush_below;
     let gaussian = layer.var.is_some();
+    // Every entry of `gu` (and `gs`) is written below: no need to zero them first.
+    s.gu.resize(steps * n, 0.0);
+    s.gs.resize(if gaussian { steps * n } else { 0 }, 0.0);
     s.carry.clear();
     s.carry.resize(n, 0.0);
-    s.gu.clear();
-    s.gu.resize(steps * n, 0.0);
-    s.gs.clear();
-    if gaussian {
-        s.gs.resize(steps * n, 0.0);
-    }
     s.live.clear();
     for t in (0..steps).rev() {
         let base = t * n;
+        let cur = base..base + n;
+        let (rho, sig) = (&tape.rho[cur.clone()], &tape.sigma[cur.clone()]);
+        let go = &g_out[cur.clone()];
+        // `carry` = ∂L/∂u(t+1) (0 after the last step), so `gu` of step t+1 is not re-read.
         let mut any = false;
-        for i in 0..n {
-            let rho = tape.rho[base + i];
-            let sig = tape.sigma[base + i];
-            let d = rho * (1.0 - rho);
-            let go = g_out[base + i];
-            let from_next = if tape.o[base + i] != 0 {
-                0.0
-            } else {
-                tau * s.carry[i]
-            };
-            let mut gu = go * d / sig + from_next;
+        for ((((g, c), &r), &sg), (&o, &go)) in s.gu[cur.clone()]
+            .iter_mut()
+            .zip(s.carry.iter_mut())
+            .zip(rho)
+            .zip(sig)
+            .zip(tape.o[cur.clone()].iter().zip(go))
+        {
+            let d = r * (1.0 - r);
+            let from_next = if o != 0 { 0.0 } else { tau * *c };
+            let mut gu = go * d / sg + from_next;
             if gu.abs() < flush {
                 gu = 0.0;
             }
             any |= gu != 0.0;
-            s.gu[base + i] = gu;
-            s.carry[i] = gu;
-            if gaussian && sig > floor {
-                let gsig = -go * d * (tape.u[base + i] - v_th) / (sig * sig);
-                let mut gs = gsig / (2.0 * sig);
+            *g = gu;
+            *c = gu;
+        }
+        if gaussian {
+            for (((g, &r), &sg), (&u, &go)) in s.gs[cur.clone()]
+                .iter_mut()
+                .zip(rho)
+                .zip(sig)
+                .zip(tape.u[cur.clone()].iter().zip(go))
+            {
+                let d = r * (1.0 - r);
+                let mut gs = if sg > floor {
+                    let gsig = -go * d * (u - v_th) / (sg * sg);
+                    gsig / (2.0 * sg)
+                } else {
+                    0.0
+                };
                 if gs.abs() < flush {
                     gs = 0.0;
                 }
                 any |= gs != 0.0;
-                s.gs[base + i] = gs;
+                *g = gs;
             }
         }
         if any {
