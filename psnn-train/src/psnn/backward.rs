@@ -187,12 +187,11 @@ fn layer_backward(
                 .zip(tape.u[cur.clone()].iter().zip(go))
             {
                 let d = r * (1.0 - r);
-                let mut gs = if sg > floor {
-                    let gsig = -go * d * (u - v_th) / (sg * sg);
-                    gsig / (2.0 * sg)
-                } else {
-                    0.0
-                };
+                // Computed unconditionally and then selected (0 where the floor is active), so the
+                // loop vectorises.
+                let gsig = -go * d * (u - v_th) / (sg * sg);
+                let gs_raw = gsig / (2.0 * sg);
+                let mut gs = if sg > floor { gs_raw } else { 0.0 };
                 if gs.abs() < flush {
                     gs = 0.0;
                 }
@@ -220,12 +219,16 @@ fn layer_backward(
         }
     }
     if let Some(gi) = g_in {
-        gi.clear();
         gi.resize(steps * n_in, 0.0);
         // Steps between the first and last live one (rows of dead steps in between are zero and
-        // contribute exactly zero).
-        if let (Some(&first), Some(&last)) = (s.live.first(), s.live.last()) {
-            let range = first..last + 1;
+        // contribute exactly zero); the product overwrites them, the rows outside are zeroed.
+        let range = match (s.live.first(), s.live.last()) {
+            (Some(&first), Some(&last)) => first..last + 1,
+            _ => 0..0,
+        };
+        gi[..range.start * n_in].fill(0.0);
+        gi[range.end * n_in..].fill(0.0);
+        if !range.is_empty() {
             input_grad(&s.gu, &layer.mu, n, n_in, range.clone(), false, gi);
             if let Some(var) = &layer.var {
                 input_grad(&s.gs, var, n, n_in, range, true, gi);

@@ -47,11 +47,11 @@ impl LayerTape {
     fn reset(&mut self, n: usize, steps: usize) {
         self.n = n;
         self.steps = 0;
+        // Every entry of the first `steps` steps is written by `step` before it is read: resize only
+        // (stale values beyond `self.steps` are never read), no need to zero.
         for v in [&mut self.u, &mut self.rho, &mut self.sigma] {
-            v.clear();
             v.resize(n * steps, 0.0);
         }
-        self.o.clear();
         self.o.resize(n * steps, 0);
         self.offsets.clear();
         self.offsets.push(0);
