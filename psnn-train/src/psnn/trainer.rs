@@ -137,16 +137,62 @@ fn apply(
         adam_mu.step(&mut layer.mu, &g_mu);
         layer.sync_var();
     };
-    for (k, layer) in net.trunk.iter_mut().enumerate() {
-        let (a, b) = &mut opt.trunk[k];
-        update(layer, &trunk_g[k], kl.map(|t| &t.trunk[k]), a, b);
+    // The layers' updates are independent: run them in parallel (each is the same sequential code).
+    type Job<'a> = (
+        &'a mut super::network::Layer,
+        &'a LayerGrad,
+        Option<&'a Gaussian>,
+        &'a mut Adam,
+        &'a mut Option<Adam>,
+    );
+    let mut jobs: Vec<Job> = Vec::new();
+    for (k, (layer, (a, b))) in net.trunk.iter_mut().zip(opt.trunk.iter_mut()).enumerate() {
+        jobs.push((layer, &trunk_g[k], kl.map(|t| &t.trunk[k]), a, b));
     }
+    let mut head_layers: Vec<Option<&mut super::network::Layer>> =
+        net.heads.iter_mut().map(Some).collect();
     for (h, a, b) in opt.heads.iter_mut() {
         let Some((_, g)) = head_g.iter().find(|(i, _)| i == h) else {
             continue;
         };
         let prior = kl.and_then(|t| t.heads.iter().find(|(i, _)| i == h).map(|(_, p)| p));
-        update(&mut net.heads[*h], g, prior, a, b);
+        let layer = head_layers[*h].take().expect("each head has one optimiser");
+        jobs.push((layer, g, prior, a, b));
+    }
+    jobs.into_par_iter()
+        .for_each(|(layer, g, prior, a, b)| update(layer, g, prior, a, b));
+}
+
+/// `out = Σ parts` in part order for every element (starting from 0 when `from_zero`, else from the
+/// first part), over fixed element chunks run in parallel: each element sees the same sequence of
+/// additions as a sequential loop, so the result does not depend on the thread count.
+fn sum_grads(out: &mut LayerGrad, parts: &[&LayerGrad], from_zero: bool) {
+    fn sum(out: &mut Vec<f32>, parts: &[&[f32]], from_zero: bool) {
+        const CHUNK: usize = 4096;
+        let n = parts[0].len();
+        out.resize(n, 0.0);
+        out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, o)| {
+            let r = c * CHUNK..c * CHUNK + o.len();
+            let rest = if from_zero {
+                o.fill(0.0);
+                parts
+            } else {
+                o.copy_from_slice(&parts[0][r.clone()]);
+                &parts[1..]
+            };
+            for p in rest {
+                for (a, &b) in o.iter_mut().zip(&p[r.clone()]) {
+                    *a += b;
+                }
+            }
+        });
+    }
+    let mu: Vec<&[f32]> = parts.iter().map(|p| p.mu.as_slice()).collect();
+    sum(&mut out.mu, &mu, from_zero);
+    let var: Option<Vec<&[f32]>> = parts.iter().map(|p| p.var.as_deref()).collect();
+    match var {
+        Some(v) => sum(out.var.get_or_insert_with(Vec::new), &v, from_zero),
+        None => out.var = None,
     }
 }
 
@@ -167,6 +213,8 @@ pub fn fit(
     let b = cfg.batch_size.max(1);
     let mut workers: Vec<Worker> = vec![Worker::default(); b];
     let mut order: Vec<usize> = (0..items.len()).collect();
+    let mut trunk_g: Vec<LayerGrad> = net.trunk.iter().map(LayerGrad::zeros_like).collect();
+    let mut head_g: Vec<(usize, LayerGrad)> = Vec::new();
     for epoch in 0..cfg.epochs {
         let mut shuffle_rng = rand::rngs::StdRng::seed_from_u64(super::mix_seed(&[
             seed,
@@ -204,20 +252,34 @@ pub fn fit(
                         &mut w.bwd,
                     );
                 });
-            // Fixed-order reduction.
-            let mut trunk_g: Vec<LayerGrad> = net.trunk.iter().map(LayerGrad::zeros_like).collect();
-            let mut head_g: Vec<(usize, LayerGrad)> = Vec::new();
-            for w in &workers[..chunk.len()] {
-                loss_sum += w.grad.loss as f64;
-                for (t, g) in trunk_g.iter_mut().zip(&w.grad.trunk) {
-                    t.add(g);
-                }
-                let h = w.grad.head_idx;
-                match head_g.iter_mut().find(|(i, _)| *i == h) {
-                    Some((_, g)) => g.add(&w.grad.head),
-                    None => head_g.push((h, w.grad.head.clone())),
-                }
+            // Fixed-order reduction (batch order per element), parallel over element chunks.
+            let grads: Vec<&SampleGrad> = workers[..chunk.len()].iter().map(|w| &w.grad).collect();
+            for g in &grads {
+                loss_sum += g.loss as f64;
             }
+            for (k, t) in trunk_g.iter_mut().enumerate() {
+                let parts: Vec<&LayerGrad> = grads.iter().map(|g| &g.trunk[k]).collect();
+                sum_grads(t, &parts, true);
+            }
+            let mut n_heads = 0;
+            for (i, g) in grads.iter().enumerate() {
+                let h = g.head_idx;
+                if grads[..i].iter().any(|e| e.head_idx == h) {
+                    continue;
+                }
+                let parts: Vec<&LayerGrad> = grads[i..]
+                    .iter()
+                    .filter(|e| e.head_idx == h)
+                    .map(|e| &e.head)
+                    .collect();
+                if head_g.len() == n_heads {
+                    head_g.push((h, LayerGrad::default()));
+                }
+                head_g[n_heads].0 = h;
+                sum_grads(&mut head_g[n_heads].1, &parts, false);
+                n_heads += 1;
+            }
+            head_g.truncate(n_heads);
             apply(net, &mut opt, &trunk_g, &head_g, chunk.len(), kl, cfg);
         }
         let mut loss = (loss_sum / items.len().max(1) as f64) as f32;
