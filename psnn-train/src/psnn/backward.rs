@@ -33,7 +33,8 @@ impl LayerGrad {
         }
     }
 
-    fn reshape_zero(&mut self, layer: &Layer) {
+    /// Shape like `layer` and set to zero (keeps the allocation).
+    pub fn reshape_zero(&mut self, layer: &Layer) {
         self.mu.clear();
         self.mu.resize(layer.mu.len(), 0.0);
         match &layer.var {
@@ -254,13 +255,41 @@ pub fn sample_gradient(
     for (g, l) in out.trunk.iter_mut().zip(&net.trunk) {
         g.reshape_zero(l);
     }
-    let head_layer = &net.heads[head];
-    out.head.reshape_zero(head_layer);
+    out.head.reshape_zero(&net.heads[head]);
     out.head_idx = head;
+    out.loss = add_sample_gradient(
+        net,
+        head,
+        label,
+        spikes,
+        fwd,
+        cfg,
+        &mut out.trunk,
+        &mut out.head,
+        s,
+    );
+    out.loss
+}
+
+#[allow(clippy::too_many_arguments)]
+/// Add the gradient of one sample (forward pass in `fwd`, through head `head`) to `trunk` and
+/// `head_grad` (shaped like the trunk layers and the head); returns the sample's cross-entropy.
+pub fn add_sample_gradient(
+    net: &Network,
+    head: usize,
+    label: usize,
+    spikes: &SpikeTrain,
+    fwd: &Forward,
+    cfg: &PsnnConfig,
+    trunk: &mut [LayerGrad],
+    head_grad: &mut LayerGrad,
+    s: &mut Backward,
+) -> f32 {
+    let n_trunk = net.trunk.len();
+    let head_layer = &net.heads[head];
     let tape = &fwd.tapes[n_trunk];
     let counts: Vec<u32> = (0..tape.n).map(|i| tape.count(i)).collect();
     let (loss, gc) = cross_entropy(&counts, label, cfg.lambda);
-    out.loss = loss;
     // Head: ∂L/∂o_c(t) = ∂L/∂count_c at every step.
     s.g_out.clear();
     for _ in 0..tape.steps {
@@ -276,9 +305,9 @@ pub fn sample_gradient(
             &net.trunk[k]
         };
         let grad = if k == n_trunk {
-            &mut out.head
+            &mut *head_grad
         } else {
-            &mut out.trunk[k]
+            &mut trunk[k]
         };
         let input: &dyn ActiveSource = if k == 0 { spikes } else { &fwd.tapes[k - 1] };
         let lower = if k == 0 { None } else { Some(&mut g_in) };

@@ -8,7 +8,7 @@ use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rayon::prelude::*;
 
-use super::backward::{sample_gradient, Backward, LayerGrad, SampleGrad};
+use super::backward::{add_sample_gradient, Backward, LayerGrad};
 use super::config::PsnnConfig;
 use super::forward::{self, Forward};
 use super::network::Network;
@@ -55,11 +55,20 @@ impl KlTerm {
     }
 }
 
+/// Consecutive batch positions whose gradients one worker sums in batch order. Fixed (not the thread
+/// count), so the summation order — and the trained model — is the same on any number of threads;
+/// summing per group instead of per sample saves zeroing and re-reading 20 full gradient buffers.
+const GROUP: usize = 5;
+
+/// Buffers of one group of a batch: forward/backward scratch, the group's gradient sum (trunk, and
+/// one entry per head met, in order of first appearance) and the samples' losses in batch order.
 #[derive(Clone, Debug, Default)]
 struct Worker {
     fwd: Forward,
     bwd: Backward,
-    grad: SampleGrad,
+    trunk: Vec<LayerGrad>,
+    heads: Vec<(usize, LayerGrad)>,
+    losses: Vec<f32>,
 }
 
 /// Adam state of the trained buffers (μ and log σ² of every trunk layer and trained head).
@@ -211,7 +220,7 @@ pub fn fit(
 ) {
     let mut opt = Optimiser::new(net, heads, cfg);
     let b = cfg.batch_size.max(1);
-    let mut workers: Vec<Worker> = vec![Worker::default(); b];
+    let mut workers: Vec<Worker> = vec![Worker::default(); b.div_ceil(GROUP)];
     let mut order: Vec<usize> = (0..items.len()).collect();
     let mut trunk_g: Vec<LayerGrad> = net.trunk.iter().map(LayerGrad::zeros_like).collect();
     let mut head_g: Vec<(usize, LayerGrad)> = Vec::new();
@@ -226,60 +235,82 @@ pub fn fit(
         let mut loss_sum = 0.0f64;
         for (bi, chunk) in order.chunks(b).enumerate() {
             let net_ref = &*net;
-            workers[..chunk.len()]
+            let n_groups = chunk.len().div_ceil(GROUP);
+            workers[..n_groups]
                 .par_iter_mut()
-                .zip(chunk.par_iter().enumerate())
-                .for_each(|(w, (k, &idx))| {
-                    let it = items[idx];
-                    let pos = (bi * b + k) as u64;
-                    let mut rng =
-                        super::sample_rng(super::mix_seed(&[seed, task as u64, epoch as u64, pos]));
-                    forward::run(
-                        net_ref,
-                        it.head,
-                        &it.sample.spikes,
-                        Some(&mut rng),
-                        &mut w.fwd,
-                    );
-                    sample_gradient(
-                        net_ref,
-                        it.head,
-                        it.sample.label as usize,
-                        &it.sample.spikes,
-                        &w.fwd,
-                        cfg,
-                        &mut w.grad,
-                        &mut w.bwd,
-                    );
+                .zip(chunk.par_chunks(GROUP).enumerate())
+                .for_each(|(w, (g, group))| {
+                    w.trunk.resize_with(net_ref.trunk.len(), LayerGrad::default);
+                    for (t, l) in w.trunk.iter_mut().zip(&net_ref.trunk) {
+                        t.reshape_zero(l);
+                    }
+                    w.heads.clear();
+                    w.losses.clear();
+                    for (k, &idx) in group.iter().enumerate() {
+                        let it = items[idx];
+                        let pos = (bi * b + g * GROUP + k) as u64;
+                        let mut rng = super::sample_rng(super::mix_seed(&[
+                            seed,
+                            task as u64,
+                            epoch as u64,
+                            pos,
+                        ]));
+                        forward::run(
+                            net_ref,
+                            it.head,
+                            &it.sample.spikes,
+                            Some(&mut rng),
+                            &mut w.fwd,
+                        );
+                        let slot = match w.heads.iter().position(|(h, _)| *h == it.head) {
+                            Some(s) => s,
+                            None => {
+                                let zero = LayerGrad::zeros_like(&net_ref.heads[it.head]);
+                                w.heads.push((it.head, zero));
+                                w.heads.len() - 1
+                            }
+                        };
+                        let loss = add_sample_gradient(
+                            net_ref,
+                            it.head,
+                            it.sample.label as usize,
+                            &it.sample.spikes,
+                            &w.fwd,
+                            cfg,
+                            &mut w.trunk,
+                            &mut w.heads[slot].1,
+                            &mut w.bwd,
+                        );
+                        w.losses.push(loss);
+                    }
                 });
-            // Fixed-order reduction (batch order per element), parallel over element chunks.
-            let grads: Vec<&SampleGrad> = workers[..chunk.len()].iter().map(|w| &w.grad).collect();
-            for g in &grads {
-                loss_sum += g.loss as f64;
+            // Fixed-order reduction over the groups (group order per element), parallel over
+            // element chunks.
+            let groups = &workers[..n_groups];
+            for w in groups {
+                for &l in &w.losses {
+                    loss_sum += l as f64;
+                }
             }
             for (k, t) in trunk_g.iter_mut().enumerate() {
-                let parts: Vec<&LayerGrad> = grads.iter().map(|g| &g.trunk[k]).collect();
-                sum_grads(t, &parts, true);
+                let parts: Vec<&LayerGrad> = groups.iter().map(|w| &w.trunk[k]).collect();
+                sum_grads(t, &parts, false);
             }
-            let mut n_heads = 0;
-            for (i, g) in grads.iter().enumerate() {
-                let h = g.head_idx;
-                if grads[..i].iter().any(|e| e.head_idx == h) {
-                    continue;
+            head_g.clear();
+            for w in groups {
+                for (h, _) in &w.heads {
+                    if head_g.iter().any(|(i, _)| i == h) {
+                        continue;
+                    }
+                    let parts: Vec<&LayerGrad> = groups
+                        .iter()
+                        .filter_map(|e| e.heads.iter().find(|(i, _)| i == h).map(|(_, g)| g))
+                        .collect();
+                    let mut sum = LayerGrad::default();
+                    sum_grads(&mut sum, &parts, false);
+                    head_g.push((*h, sum));
                 }
-                let parts: Vec<&LayerGrad> = grads[i..]
-                    .iter()
-                    .filter(|e| e.head_idx == h)
-                    .map(|e| &e.head)
-                    .collect();
-                if head_g.len() == n_heads {
-                    head_g.push((h, LayerGrad::default()));
-                }
-                head_g[n_heads].0 = h;
-                sum_grads(&mut head_g[n_heads].1, &parts, false);
-                n_heads += 1;
             }
-            head_g.truncate(n_heads);
             apply(net, &mut opt, &trunk_g, &head_g, chunk.len(), kl, cfg);
         }
         let mut loss = (loss_sum / items.len().max(1) as f64) as f32;
