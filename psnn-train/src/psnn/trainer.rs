@@ -1,8 +1,10 @@
 //! The data-parallel mini-batch loop shared by all PSNN learners.
 //!
-//! Each sample of a batch is forwarded and back-propagated on its own worker buffers (rayon), with a
-//! random stream derived from (seed, task, epoch, position) only; per-sample gradients are then summed
-//! in batch order. The result is therefore identical for any number of threads.
+//! A batch is cut into fixed groups of `GROUP` (5) consecutive positions; each group is forwarded and
+//! back-propagated on its own worker buffers (rayon), every sample with a random stream derived from
+//! (seed, task, epoch, position) only, its gradient added to the group's sum in batch order; the group
+//! sums are then added in group order. The grouping does not depend on the thread count, so the
+//! result is identical for any number of threads.
 
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
