@@ -12,6 +12,7 @@
 use super::config::PsnnConfig;
 use super::forward::{ActiveSource, Forward, LayerTape};
 use super::network::{Layer, Network};
+use crate::ann::gemm::{gemm, Op};
 use crate::data::SpikeTrain;
 
 /// Gradient of one layer: w.r.t. μ and (Gaussian layers) w.r.t. σ² (not log σ²).
@@ -32,7 +33,8 @@ impl LayerGrad {
         }
     }
 
-    fn reshape_zero(&mut self, layer: &Layer) {
+    /// Shape like `layer` and set to zero (keeps the allocation).
+    pub fn reshape_zero(&mut self, layer: &Layer) {
         self.mu.clear();
         self.mu.resize(layer.mu.len(), 0.0);
         match &layer.var {
@@ -97,47 +99,32 @@ pub fn cross_entropy(counts: &[u32], label: usize, lambda: f32) -> (f32, Vec<f32
     (loss, grad)
 }
 
-/// `out[t·n_in + j] += Σ_i rows[j·n + i] · g[t·n + i]` for the listed timesteps: the input gradient
-/// `G·Wᵀ`, tiled over 4 timesteps × 8 lanes so each weight row is loaded once per 4 steps (fixed
-/// summation order, so deterministic).
-fn add_input_grad(
+/// `out[t·n_in + j] = Σ_i rows[j·n + i] · g[t·n + i]` (+ `out` when `accumulate`) for the steps
+/// `steps`: the input gradient `G·Wᵀ` as one sgemm (matrixmultiply, runtime AVX2/FMA dispatch; its
+/// summation order depends only on the shapes, so it is deterministic for any thread count). Rows of
+/// steps outside the range are left untouched.
+fn input_grad(
     g: &[f32],
     rows: &[f32],
     n: usize,
     n_in: usize,
-    steps: &[usize],
+    steps: std::ops::Range<usize>,
+    accumulate: bool,
     out: &mut [f32],
 ) {
-    const L: usize = 8;
-    let body = n - n % L;
-    for block in steps.chunks(4) {
-        let mut ts = [block[0]; 4];
-        ts[..block.len()].copy_from_slice(block);
-        let gs: [&[f32]; 4] = ts.map(|t| &g[t * n..t * n + n]);
-        for j in 0..n_in {
-            let r = &rows[j * n..j * n + n];
-            let mut acc = [[0.0f32; L]; 4];
-            let mut c = 0;
-            while c < body {
-                let w = &r[c..c + L];
-                for (a, gt) in acc.iter_mut().zip(&gs) {
-                    let gg = &gt[c..c + L];
-                    for l in 0..L {
-                        a[l] += w[l] * gg[l];
-                    }
-                }
-                c += L;
-            }
-            for (k, &t) in block.iter().enumerate() {
-                let a = &acc[k];
-                let mut v = ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]));
-                for i in body..n {
-                    v += r[i] * gs[k][i];
-                }
-                out[t * n_in + j] += v;
-            }
-        }
-    }
+    let m = steps.len();
+    gemm(
+        m,
+        n_in,
+        n,
+        1.0,
+        &g[steps.start * n..steps.end * n],
+        Op::N,
+        rows,
+        Op::T,
+        if accumulate { 1.0 } else { 0.0 },
+        &mut out[steps.start * n_in..steps.end * n_in],
+    );
 }
 
 /// BPTT through one layer given `g_out[t * n_out + i] = ∂L/∂o_i(t)`. Accumulates weight gradients
@@ -145,7 +132,7 @@ fn add_input_grad(
 ///
 /// Three phases: (1) the membrane recurrence backwards in time gives `∂L/∂I(t)` and `∂L/∂S(t)`
 /// (it does not depend on the inputs' gradients); (2) weight gradients, event-driven over the active
-/// inputs only; (3) input gradients as one tiled matrix product.
+/// inputs only; (3) input gradients as one matrix product (sgemm) per weight buffer.
 #[allow(clippy::too_many_arguments)]
 fn layer_backward(
     layer: &Layer,
@@ -163,43 +150,54 @@ fn layer_backward(
     let (tau, v_th, floor) = (cfg.tau, cfg.v_th, cfg.sigma_floor);
     let flush = cfg.flush_below;
     let gaussian = layer.var.is_some();
+    // Every entry of `gu` (and `gs`) is written below: no need to zero them first.
+    s.gu.resize(steps * n, 0.0);
+    s.gs.resize(if gaussian { steps * n } else { 0 }, 0.0);
     s.carry.clear();
     s.carry.resize(n, 0.0);
-    s.gu.clear();
-    s.gu.resize(steps * n, 0.0);
-    s.gs.clear();
-    if gaussian {
-        s.gs.resize(steps * n, 0.0);
-    }
     s.live.clear();
     for t in (0..steps).rev() {
         let base = t * n;
+        let cur = base..base + n;
+        let (rho, sig) = (&tape.rho[cur.clone()], &tape.sigma[cur.clone()]);
+        let go = &g_out[cur.clone()];
+        // `carry` = ∂L/∂u(t+1) (0 after the last step), so `gu` of step t+1 is not re-read.
         let mut any = false;
-        for i in 0..n {
-            let rho = tape.rho[base + i];
-            let sig = tape.sigma[base + i];
-            let d = rho * (1.0 - rho);
-            let go = g_out[base + i];
-            let from_next = if tape.o[base + i] != 0 {
-                0.0
-            } else {
-                tau * s.carry[i]
-            };
-            let mut gu = go * d / sig + from_next;
+        for ((((g, c), &r), &sg), (&o, &go)) in s.gu[cur.clone()]
+            .iter_mut()
+            .zip(s.carry.iter_mut())
+            .zip(rho)
+            .zip(sig)
+            .zip(tape.o[cur.clone()].iter().zip(go))
+        {
+            let d = r * (1.0 - r);
+            let from_next = if o != 0 { 0.0 } else { tau * *c };
+            let mut gu = go * d / sg + from_next;
             if gu.abs() < flush {
                 gu = 0.0;
             }
             any |= gu != 0.0;
-            s.gu[base + i] = gu;
-            s.carry[i] = gu;
-            if gaussian && sig > floor {
-                let gsig = -go * d * (tape.u[base + i] - v_th) / (sig * sig);
-                let mut gs = gsig / (2.0 * sig);
+            *g = gu;
+            *c = gu;
+        }
+        if gaussian {
+            for (((g, &r), &sg), (&u, &go)) in s.gs[cur.clone()]
+                .iter_mut()
+                .zip(rho)
+                .zip(sig)
+                .zip(tape.u[cur.clone()].iter().zip(go))
+            {
+                let d = r * (1.0 - r);
+                // Computed unconditionally and then selected (0 where the floor is active), so the
+                // loop vectorises.
+                let gsig = -go * d * (u - v_th) / (sg * sg);
+                let gs_raw = gsig / (2.0 * sg);
+                let mut gs = if sg > floor { gs_raw } else { 0.0 };
                 if gs.abs() < flush {
                     gs = 0.0;
                 }
                 any |= gs != 0.0;
-                s.gs[base + i] = gs;
+                *g = gs;
             }
         }
         if any {
@@ -222,11 +220,20 @@ fn layer_backward(
         }
     }
     if let Some(gi) = g_in {
-        gi.clear();
         gi.resize(steps * n_in, 0.0);
-        add_input_grad(&s.gu, &layer.mu, n, n_in, &s.live, gi);
-        if let Some(var) = &layer.var {
-            add_input_grad(&s.gs, var, n, n_in, &s.live, gi);
+        // Steps between the first and last live one (rows of dead steps in between are zero and
+        // contribute exactly zero); the product overwrites them, the rows outside are zeroed.
+        let range = match (s.live.first(), s.live.last()) {
+            (Some(&first), Some(&last)) => first..last + 1,
+            _ => 0..0,
+        };
+        gi[..range.start * n_in].fill(0.0);
+        gi[range.end * n_in..].fill(0.0);
+        if !range.is_empty() {
+            input_grad(&s.gu, &layer.mu, n, n_in, range.clone(), false, gi);
+            if let Some(var) = &layer.var {
+                input_grad(&s.gs, var, n, n_in, range, true, gi);
+            }
         }
     }
 }
@@ -248,13 +255,41 @@ pub fn sample_gradient(
     for (g, l) in out.trunk.iter_mut().zip(&net.trunk) {
         g.reshape_zero(l);
     }
-    let head_layer = &net.heads[head];
-    out.head.reshape_zero(head_layer);
+    out.head.reshape_zero(&net.heads[head]);
     out.head_idx = head;
+    out.loss = add_sample_gradient(
+        net,
+        head,
+        label,
+        spikes,
+        fwd,
+        cfg,
+        &mut out.trunk,
+        &mut out.head,
+        s,
+    );
+    out.loss
+}
+
+#[allow(clippy::too_many_arguments)]
+/// Add the gradient of one sample (forward pass in `fwd`, through head `head`) to `trunk` and
+/// `head_grad` (shaped like the trunk layers and the head); returns the sample's cross-entropy.
+pub fn add_sample_gradient(
+    net: &Network,
+    head: usize,
+    label: usize,
+    spikes: &SpikeTrain,
+    fwd: &Forward,
+    cfg: &PsnnConfig,
+    trunk: &mut [LayerGrad],
+    head_grad: &mut LayerGrad,
+    s: &mut Backward,
+) -> f32 {
+    let n_trunk = net.trunk.len();
+    let head_layer = &net.heads[head];
     let tape = &fwd.tapes[n_trunk];
     let counts: Vec<u32> = (0..tape.n).map(|i| tape.count(i)).collect();
     let (loss, gc) = cross_entropy(&counts, label, cfg.lambda);
-    out.loss = loss;
     // Head: ∂L/∂o_c(t) = ∂L/∂count_c at every step.
     s.g_out.clear();
     for _ in 0..tape.steps {
@@ -270,9 +305,9 @@ pub fn sample_gradient(
             &net.trunk[k]
         };
         let grad = if k == n_trunk {
-            &mut out.head
+            &mut *head_grad
         } else {
-            &mut out.trunk[k]
+            &mut trunk[k]
         };
         let input: &dyn ActiveSource = if k == 0 { spikes } else { &fwd.tapes[k - 1] };
         let lower = if k == 0 { None } else { Some(&mut g_in) };

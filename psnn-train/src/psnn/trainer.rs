@@ -1,14 +1,16 @@
 //! The data-parallel mini-batch loop shared by all PSNN learners.
 //!
-//! Each sample of a batch is forwarded and back-propagated on its own worker buffers (rayon), with a
-//! random stream derived from (seed, task, epoch, position) only; per-sample gradients are then summed
-//! in batch order. The result is therefore identical for any number of threads.
+//! A batch is cut into fixed groups of `GROUP` (5) consecutive positions; each group is forwarded and
+//! back-propagated on its own worker buffers (rayon), every sample with a random stream derived from
+//! (seed, task, epoch, position) only, its gradient added to the group's sum in batch order; the group
+//! sums are then added in group order. The grouping does not depend on the thread count, so the
+//! result is identical for any number of threads.
 
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rayon::prelude::*;
 
-use super::backward::{sample_gradient, Backward, LayerGrad, SampleGrad};
+use super::backward::{add_sample_gradient, Backward, LayerGrad};
 use super::config::PsnnConfig;
 use super::forward::{self, Forward};
 use super::network::Network;
@@ -55,11 +57,20 @@ impl KlTerm {
     }
 }
 
+/// Consecutive batch positions whose gradients one worker sums in batch order. Fixed (not the thread
+/// count), so the summation order — and the trained model — is the same on any number of threads;
+/// summing per group instead of per sample saves zeroing and re-reading 20 full gradient buffers.
+const GROUP: usize = 5;
+
+/// Buffers of one group of a batch: forward/backward scratch, the group's gradient sum (trunk, and
+/// one entry per head met, in order of first appearance) and the samples' losses in batch order.
 #[derive(Clone, Debug, Default)]
 struct Worker {
     fwd: Forward,
     bwd: Backward,
-    grad: SampleGrad,
+    trunk: Vec<LayerGrad>,
+    heads: Vec<(usize, LayerGrad)>,
+    losses: Vec<f32>,
 }
 
 /// Adam state of the trained buffers (μ and log σ² of every trunk layer and trained head).
@@ -137,16 +148,62 @@ fn apply(
         adam_mu.step(&mut layer.mu, &g_mu);
         layer.sync_var();
     };
-    for (k, layer) in net.trunk.iter_mut().enumerate() {
-        let (a, b) = &mut opt.trunk[k];
-        update(layer, &trunk_g[k], kl.map(|t| &t.trunk[k]), a, b);
+    // The layers' updates are independent: run them in parallel (each is the same sequential code).
+    type Job<'a> = (
+        &'a mut super::network::Layer,
+        &'a LayerGrad,
+        Option<&'a Gaussian>,
+        &'a mut Adam,
+        &'a mut Option<Adam>,
+    );
+    let mut jobs: Vec<Job> = Vec::new();
+    for (k, (layer, (a, b))) in net.trunk.iter_mut().zip(opt.trunk.iter_mut()).enumerate() {
+        jobs.push((layer, &trunk_g[k], kl.map(|t| &t.trunk[k]), a, b));
     }
+    let mut head_layers: Vec<Option<&mut super::network::Layer>> =
+        net.heads.iter_mut().map(Some).collect();
     for (h, a, b) in opt.heads.iter_mut() {
         let Some((_, g)) = head_g.iter().find(|(i, _)| i == h) else {
             continue;
         };
         let prior = kl.and_then(|t| t.heads.iter().find(|(i, _)| i == h).map(|(_, p)| p));
-        update(&mut net.heads[*h], g, prior, a, b);
+        let layer = head_layers[*h].take().expect("each head has one optimiser");
+        jobs.push((layer, g, prior, a, b));
+    }
+    jobs.into_par_iter()
+        .for_each(|(layer, g, prior, a, b)| update(layer, g, prior, a, b));
+}
+
+/// `out = Σ parts` in part order for every element (starting from 0 when `from_zero`, else from the
+/// first part), over fixed element chunks run in parallel: each element sees the same sequence of
+/// additions as a sequential loop, so the result does not depend on the thread count.
+fn sum_grads(out: &mut LayerGrad, parts: &[&LayerGrad], from_zero: bool) {
+    fn sum(out: &mut Vec<f32>, parts: &[&[f32]], from_zero: bool) {
+        const CHUNK: usize = 4096;
+        let n = parts[0].len();
+        out.resize(n, 0.0);
+        out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, o)| {
+            let r = c * CHUNK..c * CHUNK + o.len();
+            let rest = if from_zero {
+                o.fill(0.0);
+                parts
+            } else {
+                o.copy_from_slice(&parts[0][r.clone()]);
+                &parts[1..]
+            };
+            for p in rest {
+                for (a, &b) in o.iter_mut().zip(&p[r.clone()]) {
+                    *a += b;
+                }
+            }
+        });
+    }
+    let mu: Vec<&[f32]> = parts.iter().map(|p| p.mu.as_slice()).collect();
+    sum(&mut out.mu, &mu, from_zero);
+    let var: Option<Vec<&[f32]>> = parts.iter().map(|p| p.var.as_deref()).collect();
+    match var {
+        Some(v) => sum(out.var.get_or_insert_with(Vec::new), &v, from_zero),
+        None => out.var = None,
     }
 }
 
@@ -165,8 +222,10 @@ pub fn fit(
 ) {
     let mut opt = Optimiser::new(net, heads, cfg);
     let b = cfg.batch_size.max(1);
-    let mut workers: Vec<Worker> = vec![Worker::default(); b];
+    let mut workers: Vec<Worker> = vec![Worker::default(); b.div_ceil(GROUP)];
     let mut order: Vec<usize> = (0..items.len()).collect();
+    let mut trunk_g: Vec<LayerGrad> = net.trunk.iter().map(LayerGrad::zeros_like).collect();
+    let mut head_g: Vec<(usize, LayerGrad)> = Vec::new();
     for epoch in 0..cfg.epochs {
         let mut shuffle_rng = rand::rngs::StdRng::seed_from_u64(super::mix_seed(&[
             seed,
@@ -178,44 +237,80 @@ pub fn fit(
         let mut loss_sum = 0.0f64;
         for (bi, chunk) in order.chunks(b).enumerate() {
             let net_ref = &*net;
-            workers[..chunk.len()]
+            let n_groups = chunk.len().div_ceil(GROUP);
+            workers[..n_groups]
                 .par_iter_mut()
-                .zip(chunk.par_iter().enumerate())
-                .for_each(|(w, (k, &idx))| {
-                    let it = items[idx];
-                    let pos = (bi * b + k) as u64;
-                    let mut rng =
-                        super::sample_rng(super::mix_seed(&[seed, task as u64, epoch as u64, pos]));
-                    forward::run(
-                        net_ref,
-                        it.head,
-                        &it.sample.spikes,
-                        Some(&mut rng),
-                        &mut w.fwd,
-                    );
-                    sample_gradient(
-                        net_ref,
-                        it.head,
-                        it.sample.label as usize,
-                        &it.sample.spikes,
-                        &w.fwd,
-                        cfg,
-                        &mut w.grad,
-                        &mut w.bwd,
-                    );
+                .zip(chunk.par_chunks(GROUP).enumerate())
+                .for_each(|(w, (g, group))| {
+                    w.trunk.resize_with(net_ref.trunk.len(), LayerGrad::default);
+                    for (t, l) in w.trunk.iter_mut().zip(&net_ref.trunk) {
+                        t.reshape_zero(l);
+                    }
+                    w.heads.clear();
+                    w.losses.clear();
+                    for (k, &idx) in group.iter().enumerate() {
+                        let it = items[idx];
+                        let pos = (bi * b + g * GROUP + k) as u64;
+                        let mut rng = super::sample_rng(super::mix_seed(&[
+                            seed,
+                            task as u64,
+                            epoch as u64,
+                            pos,
+                        ]));
+                        forward::run(
+                            net_ref,
+                            it.head,
+                            &it.sample.spikes,
+                            Some(&mut rng),
+                            &mut w.fwd,
+                        );
+                        let slot = match w.heads.iter().position(|(h, _)| *h == it.head) {
+                            Some(s) => s,
+                            None => {
+                                let zero = LayerGrad::zeros_like(&net_ref.heads[it.head]);
+                                w.heads.push((it.head, zero));
+                                w.heads.len() - 1
+                            }
+                        };
+                        let loss = add_sample_gradient(
+                            net_ref,
+                            it.head,
+                            it.sample.label as usize,
+                            &it.sample.spikes,
+                            &w.fwd,
+                            cfg,
+                            &mut w.trunk,
+                            &mut w.heads[slot].1,
+                            &mut w.bwd,
+                        );
+                        w.losses.push(loss);
+                    }
                 });
-            // Fixed-order reduction.
-            let mut trunk_g: Vec<LayerGrad> = net.trunk.iter().map(LayerGrad::zeros_like).collect();
-            let mut head_g: Vec<(usize, LayerGrad)> = Vec::new();
-            for w in &workers[..chunk.len()] {
-                loss_sum += w.grad.loss as f64;
-                for (t, g) in trunk_g.iter_mut().zip(&w.grad.trunk) {
-                    t.add(g);
+            // Fixed-order reduction over the groups (group order per element), parallel over
+            // element chunks.
+            let groups = &workers[..n_groups];
+            for w in groups {
+                for &l in &w.losses {
+                    loss_sum += l as f64;
                 }
-                let h = w.grad.head_idx;
-                match head_g.iter_mut().find(|(i, _)| *i == h) {
-                    Some((_, g)) => g.add(&w.grad.head),
-                    None => head_g.push((h, w.grad.head.clone())),
+            }
+            for (k, t) in trunk_g.iter_mut().enumerate() {
+                let parts: Vec<&LayerGrad> = groups.iter().map(|w| &w.trunk[k]).collect();
+                sum_grads(t, &parts, false);
+            }
+            head_g.clear();
+            for w in groups {
+                for (h, _) in &w.heads {
+                    if head_g.iter().any(|(i, _)| i == h) {
+                        continue;
+                    }
+                    let parts: Vec<&LayerGrad> = groups
+                        .iter()
+                        .filter_map(|e| e.heads.iter().find(|(i, _)| i == h).map(|(_, g)| g))
+                        .collect();
+                    let mut sum = LayerGrad::default();
+                    sum_grads(&mut sum, &parts, false);
+                    head_g.push((*h, sum));
                 }
             }
             apply(net, &mut opt, &trunk_g, &head_g, chunk.len(), kl, cfg);
