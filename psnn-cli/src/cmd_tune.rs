@@ -47,6 +47,7 @@ fn set(c: &mut MethodConfig, key: &str, v: f32) -> Result<(), String> {
         "prior_var" => p.prior_var = v,
         "kl_scale" => p.kl_scale = v,
         "logvar_lr_scale" => p.logvar_lr_scale = v,
+        "logvar_tensorwise" => p.logvar_tensorwise = v != 0.0,
         "init_gain" => p.init_gain = v,
         "eval_passes" => {
             p.eval = if v < 1.0 {

@@ -44,6 +44,9 @@ pub struct PsnnConfig {
     pub adam: AdamConfig,
     /// Learning-rate multiplier for log-variances (1.0 = same as μ).
     pub logvar_lr_scale: f32,
+    /// Normalise the log-variances' Adam steps per layer instead of per weight
+    /// ([`crate::optim::Adam::tensorwise`]).
+    pub logvar_tensorwise: bool,
     /// Initial weight std = `init_gain / sqrt(fan_in)` (the reference's N(0, 1/√fan_in)).
     pub init_gain: f32,
     /// Initial log σ_w² of VCL posteriors (−11: the reference's working value; −6 forgot as NAIVE).
@@ -73,6 +76,7 @@ impl Default for PsnnConfig {
             epochs: 50,
             adam: AdamConfig::default(),
             logvar_lr_scale: 1.0,
+            logvar_tensorwise: false,
             init_gain: 1.0,
             init_logvar: -11.0,
             prior_var: 1.0,

@@ -88,7 +88,13 @@ impl Optimiser {
         let pair = |l: &super::network::Layer| {
             (
                 Adam::new(l.mu.len(), cfg.adam),
-                l.logvar.as_ref().map(|v| Adam::new(v.len(), lv_cfg)),
+                l.logvar.as_ref().map(|v| {
+                    if cfg.logvar_tensorwise {
+                        Adam::tensorwise(v.len(), lv_cfg)
+                    } else {
+                        Adam::new(v.len(), lv_cfg)
+                    }
+                }),
             )
         };
         Self {
