@@ -29,7 +29,6 @@ impl Default for AdamConfig {
 pub struct Adam {
     cfg: AdamConfig,
     m: Vec<f32>,
-    /// Second moments: one per parameter, or one for the whole buffer ([`Adam::tensorwise`]).
     v: Vec<f32>,
     t: i32,
 }
@@ -41,19 +40,6 @@ impl Adam {
             cfg,
             m: vec![0.0; n],
             v: vec![0.0; n],
-            t: 0,
-        }
-    }
-
-    /// Adam with one second moment for the whole buffer (the mean of g²): every parameter is scaled
-    /// by the same denominator, so parameters whose gradients differ move at different rates
-    /// instead of all at ≈ lr per step. For VCL's log-variances, whose KL gradient is the same for
-    /// every weight, per-parameter normalisation otherwise hides the likelihood's part.
-    pub fn tensorwise(n: usize, cfg: AdamConfig) -> Self {
-        Self {
-            cfg,
-            m: vec![0.0; n],
-            v: vec![0.0; 1],
             t: 0,
         }
     }
@@ -78,20 +64,6 @@ impl Adam {
         let bc2 = 1.0 - beta2.powi(self.t);
         let step = lr / bc1;
         let inv_bc2 = 1.0 / bc2;
-        if self.v.len() == 1 && self.m.len() != 1 {
-            let ms = grads
-                .iter()
-                .map(|&g| f64::from(g) * f64::from(g))
-                .sum::<f64>()
-                / grads.len().max(1) as f64;
-            self.v[0] = beta2 * self.v[0] + (1.0 - beta2) * ms as f32;
-            let denom = (self.v[0] * inv_bc2).sqrt() + eps;
-            for ((p, &g), m) in params.iter_mut().zip(grads).zip(&mut self.m) {
-                *m = beta1 * *m + (1.0 - beta1) * g;
-                *p -= step * *m / denom;
-            }
-            return;
-        }
         for (((p, &g), m), v) in params
             .iter_mut()
             .zip(grads)
@@ -119,25 +91,6 @@ mod tests {
         assert!((p[0] - (1.0 - 1e-3)).abs() < 1e-6);
         assert!((p[1] - (-2.0 + 1e-3)).abs() < 1e-6);
         assert!((p[2] - (0.5 - 1e-3 * 1e-3 / (1e-3 + 1e-8))).abs() < 1e-6);
-    }
-
-    #[test]
-    fn tensorwise_keeps_relative_gradient_sizes() {
-        // One shared denominator: a 10× larger gradient moves its parameter 10× further.
-        let mut p = vec![0.0f32, 0.0];
-        let mut a = Adam::tensorwise(2, AdamConfig::default());
-        a.step(&mut p, &[1.0, 0.1]);
-        assert!((p[0] / p[1] - 10.0).abs() < 1e-3, "{p:?}");
-        // The denominator is the rms over the buffer: sqrt((1 + 0.01)/2).
-        let rms = (1.01f32 / 2.0).sqrt();
-        assert!((p[0] + 1e-3 / rms).abs() < 1e-7, "{p:?}");
-        let mut q = vec![0.0f32, 0.0];
-        let mut b = Adam::new(2, AdamConfig::default());
-        b.step(&mut q, &[1.0, 0.1]);
-        assert!(
-            (q[0] - q[1]).abs() < 1e-6,
-            "per-parameter Adam moves both by lr: {q:?}"
-        );
     }
 
     #[test]

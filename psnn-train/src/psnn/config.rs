@@ -45,7 +45,7 @@ pub struct PsnnConfig {
     /// Learning-rate multiplier for log-variances (1.0 = same as μ).
     pub logvar_lr_scale: f32,
     /// Normalise the log-variances' Adam steps per layer instead of per weight
-    /// ([`crate::optim::Adam::tensorwise`]).
+    /// ([`super::logvar_adam::LayerAdam`]).
     pub logvar_tensorwise: bool,
     /// Initial weight std = `init_gain / sqrt(fan_in)` (the reference's N(0, 1/√fan_in)).
     pub init_gain: f32,
