@@ -28,6 +28,9 @@ pub struct TuneAnnArgs {
     /// Seed of the synthetic benchmark.
     #[arg(long, default_value_t = 0)]
     data_seed: u64,
+    /// Difficulty of the synthetic generator (1.0 = calibrated).
+    #[arg(long, default_value_t = 1.0)]
+    difficulty: f32,
     /// Samples per class (default: Table I sizes).
     #[arg(long)]
     per_class: Option<usize>,
@@ -142,6 +145,7 @@ pub fn run(args: &TuneAnnArgs) -> Result<(), String> {
     }
     let full = generate(&SyntheticConfig {
         seed: args.data_seed,
+        difficulty: args.difficulty,
         per_class: args.per_class,
         ..SyntheticConfig::default()
     });
