@@ -65,7 +65,7 @@ fn main() {
             / p.len() as f32
     };
     let mut pr = |p: &psnn_train::learner::Progress| {
-        if p.epoch % 5 == 0 || p.epoch == p.epochs {
+        if p.epoch.is_multiple_of(5) || p.epoch == p.epochs {
             eprintln!(
                 "  task {} epoch {}/{} loss {:.4}",
                 p.task, p.epoch, p.epochs, p.loss

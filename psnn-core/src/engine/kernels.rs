@@ -378,7 +378,8 @@ fn sum_block_fixed<const B: usize, I: Iterator<Item = usize> + Clone>(
     let mut vs = [0u32; B];
     let var_of = |lut: &[u32; 16], c: u8| lut.get(usize::from(c & 15)).copied().unwrap_or(0);
     // Packed σ² bytes line up with the block when rows start on a byte (n_out even) and B is even.
-    let packed = var.filter(|_| B % 2 == 0 && n_out % 2 == 0 && i0 % 2 == 0);
+    let packed =
+        var.filter(|_| B.is_multiple_of(2) && n_out.is_multiple_of(2) && i0.is_multiple_of(2));
     // Two passes (codes, then σ² codes) keep fewer values live, so the 8 accumulators stay in registers.
     for j in input.clone() {
         let off = j * n_out + i0;

@@ -211,7 +211,7 @@ impl<'a> LayerView<'a> {
     #[inline(always)]
     pub(crate) fn var_code_at(&self, k: usize) -> u8 {
         match self.var.and_then(|v| v.get(k / 2)) {
-            Some(&b) if k % 2 == 0 => b & 0x0F,
+            Some(&b) if k.is_multiple_of(2) => b & 0x0F,
             Some(&b) => b >> 4,
             None => 15,
         }

@@ -10,11 +10,32 @@ fn fixtures() -> PathBuf {
 
 /// The pattern `make_fixtures.py` writes.
 fn expected_bit(n: usize, taxel: usize, pol: usize, t: usize) -> bool {
-    (7 * n + 3 * taxel + 5 * pol + 11 * t) % 13 == 0
+    (7 * n + 3 * taxel + 5 * pol + 11 * t).is_multiple_of(13)
 }
 
-/// A fresh empty folder under the system temp dir.
-fn scratch() -> PathBuf {
+/// A fresh empty folder under the system temp dir, removed again when the test is done.
+struct Scratch(PathBuf);
+
+impl std::ops::Deref for Scratch {
+    type Target = PathBuf;
+    fn deref(&self) -> &PathBuf {
+        &self.0
+    }
+}
+
+impl AsRef<std::path::Path> for Scratch {
+    fn as_ref(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = fs::remove_dir_all(&self.0);
+    }
+}
+
+fn scratch() -> Scratch {
     static N: AtomicUsize = AtomicUsize::new(0);
     let d = std::env::temp_dir().join(format!(
         "psnn-loader-test-{}-{}",
@@ -23,11 +44,11 @@ fn scratch() -> PathBuf {
     ));
     let _ = fs::remove_dir_all(&d);
     fs::create_dir_all(&d).unwrap();
-    d
+    Scratch(d)
 }
 
 /// Copy a fixture folder into a scratch folder.
-fn copy_of(name: &str) -> PathBuf {
+fn copy_of(name: &str) -> Scratch {
     let d = scratch();
     for e in fs::read_dir(fixtures().join(name)).unwrap() {
         let e = e.unwrap();
@@ -280,7 +301,7 @@ fn generated_benchmark_round_trips_through_the_published_layout() {
     });
     let d = scratch();
     write_benchmark(&bench, &d, 1).unwrap();
-    let mut cfg = NeuTouchConfig::new(&d);
+    let mut cfg = NeuTouchConfig::new(d.as_path());
     assert_eq!(cfg.crop, 150);
     let loaded = load_benchmark(&cfg).unwrap();
     assert_eq!(loaded.tasks, bench.tasks);
