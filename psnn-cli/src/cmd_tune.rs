@@ -6,7 +6,6 @@ use std::path::PathBuf;
 use clap::Args;
 use psnn_train::experiment::{self, ExperimentConfig};
 use psnn_train::methods::MethodConfig;
-use psnn_train::psnn::EvalMode;
 use serde_json::json;
 
 use crate::cmd_common::{parse_seeds, DataArgs, TrainArgs};
@@ -37,28 +36,13 @@ pub struct TuneCmd {
 }
 
 fn set(c: &mut MethodConfig, key: &str, v: f32) -> Result<(), String> {
-    let p = &mut c.psnn;
     match key {
-        "tau" => p.tau = v,
-        "v_th" => p.v_th = v,
-        "lambda" => p.lambda = v,
-        "base_sigma" => p.base_sigma = v,
-        "init_logvar" => p.init_logvar = v,
-        "prior_var" => p.prior_var = v,
-        "kl_scale" => p.kl_scale = v,
-        "logvar_lr_scale" => p.logvar_lr_scale = v,
-        "logvar_tensorwise" => p.logvar_tensorwise = v != 0.0,
-        "init_gain" => p.init_gain = v,
-        "eval_passes" => {
-            p.eval = if v < 1.0 {
-                EvalMode::Deterministic
-            } else {
-                EvalMode::Stochastic { passes: v as usize }
-            }
-        }
         "lr" => c.lr = v,
         "epochs" => c.epochs = v as usize,
-        _ => return Err(format!("unknown grid key `{key}`")),
+        _ => c
+            .psnn
+            .set(key, v)
+            .map_err(|_| format!("unknown grid key `{key}`"))?,
     }
     Ok(())
 }

@@ -21,21 +21,25 @@ fn main() {
         let (k, v) = kv.split_once('=').expect("key=value");
         let f: f32 = v.parse().unwrap();
         match k {
-            "tau" => cfg.tau = f,
-            "vth" => cfg.v_th = f,
-            "lambda" => cfg.lambda = f,
-            "sigma" => cfg.base_sigma = f,
-            "lv" => cfg.init_logvar = f,
-            "prior" => cfg.prior_var = f,
-            "kl" => cfg.kl_scale = f,
             "lr" => cfg.adam.lr = f,
-            "lvlr" => cfg.logvar_lr_scale = f,
-            "gain" => cfg.init_gain = f,
             "data" => data_seed = f as u64,
             "diff" => difficulty = f,
             "tasks" => tasks_n = f as usize,
             "only" => only = Some(f as usize),
-            _ => panic!("unknown key {k}"),
+            // Short aliases of the tuning grid's names.
+            _ => {
+                let name = match k {
+                    "vth" => "v_th",
+                    "sigma" => "base_sigma",
+                    "lv" => "init_logvar",
+                    "prior" => "prior_var",
+                    "kl" => "kl_scale",
+                    "lvlr" => "logvar_lr_scale",
+                    "gain" => "init_gain",
+                    other => other,
+                };
+                cfg.set(name, f).unwrap_or_else(|e| panic!("{e}"));
+            }
         }
     }
     let t0 = Instant::now();

@@ -29,6 +29,7 @@ impl Default for AdamConfig {
 pub struct Adam {
     cfg: AdamConfig,
     m: Vec<f32>,
+    /// Second moments: one per parameter, or a single one for the buffer ([`Adam::tensorwise`]).
     v: Vec<f32>,
     t: i32,
 }
@@ -40,6 +41,19 @@ impl Adam {
             cfg,
             m: vec![0.0; n],
             v: vec![0.0; n],
+            t: 0,
+        }
+    }
+
+    /// Adam with one second moment for the whole buffer (the EMA of mean g²): every parameter is
+    /// divided by the same denominator, so parameters whose gradients differ move at different rates
+    /// instead of all at ≈ lr per step. Tried for VCL's log-variances, whose KL gradient is the same
+    /// for every weight (`PsnnConfig::logvar_tensorwise`; TRAINING.md: it did not help).
+    pub fn tensorwise(n: usize, cfg: AdamConfig) -> Self {
+        Self {
+            cfg,
+            m: vec![0.0; n],
+            v: vec![0.0; 1],
             t: 0,
         }
     }
@@ -64,6 +78,20 @@ impl Adam {
         let bc2 = 1.0 - beta2.powi(self.t);
         let step = lr / bc1;
         let inv_bc2 = 1.0 / bc2;
+        if self.v.len() != self.m.len() {
+            let ms = grads
+                .iter()
+                .map(|&g| f64::from(g) * f64::from(g))
+                .sum::<f64>()
+                / grads.len().max(1) as f64;
+            self.v[0] = beta2 * self.v[0] + (1.0 - beta2) * ms as f32;
+            let denom = (self.v[0] * inv_bc2).sqrt() + eps;
+            for ((p, &g), m) in params.iter_mut().zip(grads).zip(&mut self.m) {
+                *m = beta1 * *m + (1.0 - beta1) * g;
+                *p -= step * *m / denom;
+            }
+            return;
+        }
         for (((p, &g), m), v) in params
             .iter_mut()
             .zip(grads)
@@ -91,6 +119,23 @@ mod tests {
         assert!((p[0] - (1.0 - 1e-3)).abs() < 1e-6);
         assert!((p[1] - (-2.0 + 1e-3)).abs() < 1e-6);
         assert!((p[2] - (0.5 - 1e-3 * 1e-3 / (1e-3 + 1e-8))).abs() < 1e-6);
+    }
+
+    #[test]
+    fn tensorwise_keeps_relative_gradient_sizes() {
+        // One shared denominator: a 10× larger gradient moves its parameter 10× further, and the
+        // first step divides by the rms over the buffer, sqrt((1 + 0.01)/2).
+        let mut p = vec![0.0f32, 0.0];
+        let mut a = Adam::tensorwise(2, AdamConfig::default());
+        a.step(&mut p, &[1.0, 0.1]);
+        assert!((p[0] / p[1] - 10.0).abs() < 1e-3, "{p:?}");
+        let rms = (1.01f32 / 2.0).sqrt();
+        assert!((p[0] + 1e-3 / rms).abs() < 1e-7, "{p:?}");
+        // Per-parameter Adam moves both by ≈ lr.
+        let mut q = vec![0.0f32, 0.0];
+        let mut b = Adam::new(2, AdamConfig::default());
+        b.step(&mut q, &[1.0, 0.1]);
+        assert!((q[0] - q[1]).abs() < 1e-6, "{q:?}");
     }
 
     #[test]

@@ -45,7 +45,7 @@ pub struct PsnnConfig {
     /// Learning-rate multiplier for log-variances (1.0 = same as μ).
     pub logvar_lr_scale: f32,
     /// Normalise the log-variances' Adam steps per layer instead of per weight
-    /// ([`super::logvar_adam::LayerAdam`]).
+    /// ([`crate::optim::Adam::tensorwise`]).
     pub logvar_tensorwise: bool,
     /// Initial weight std = `init_gain / sqrt(fan_in)` (the reference's N(0, 1/√fan_in)).
     pub init_gain: f32,
@@ -87,7 +87,61 @@ impl Default for PsnnConfig {
     }
 }
 
+/// A knob name [`PsnnConfig::set`] does not know.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct UnknownKnob(pub String);
+
+impl std::fmt::Display for UnknownKnob {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "unknown PSNN knob `{}`", self.0)
+    }
+}
+
+impl std::error::Error for UnknownKnob {}
+
 impl PsnnConfig {
+    /// The knobs [`PsnnConfig::set`] takes, by name (the tuning grid's keys).
+    pub const KNOBS: [&'static str; 11] = [
+        "tau",
+        "v_th",
+        "lambda",
+        "base_sigma",
+        "init_logvar",
+        "prior_var",
+        "kl_scale",
+        "logvar_lr_scale",
+        "logvar_tensorwise",
+        "init_gain",
+        "eval_passes",
+    ];
+
+    /// Set one knob by name from a number (`logvar_tensorwise`: ≠ 0 = on; `eval_passes`: < 1 =
+    /// deterministic firing, else that many MC votes) — the one place tuning commands map names to
+    /// fields.
+    pub fn set(&mut self, key: &str, v: f32) -> Result<(), UnknownKnob> {
+        match key {
+            "tau" => self.tau = v,
+            "v_th" => self.v_th = v,
+            "lambda" => self.lambda = v,
+            "base_sigma" => self.base_sigma = v,
+            "init_logvar" => self.init_logvar = v,
+            "prior_var" => self.prior_var = v,
+            "kl_scale" => self.kl_scale = v,
+            "logvar_lr_scale" => self.logvar_lr_scale = v,
+            "logvar_tensorwise" => self.logvar_tensorwise = v != 0.0,
+            "init_gain" => self.init_gain = v,
+            "eval_passes" => {
+                self.eval = if v < 1.0 {
+                    EvalMode::Deterministic
+                } else {
+                    EvalMode::Stochastic { passes: v as usize }
+                }
+            }
+            _ => return Err(UnknownKnob(key.to_string())),
+        }
+        Ok(())
+    }
+
     /// The neuron parameters shared with psnn-core.
     pub fn neuron(&self) -> NeuronParams {
         NeuronParams {
@@ -97,5 +151,27 @@ impl PsnnConfig {
             base_sigma: self.base_sigma,
             sigma_floor: self.sigma_floor,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_knob_is_settable_and_changes_the_config() {
+        for key in PsnnConfig::KNOBS {
+            let mut c = PsnnConfig::default();
+            c.set(key, 7.0).unwrap();
+            assert_ne!(
+                format!("{c:?}"),
+                format!("{:?}", PsnnConfig::default()),
+                "{key}"
+            );
+        }
+        let mut c = PsnnConfig::default();
+        c.set("eval_passes", 3.0).unwrap();
+        assert_eq!(c.eval, EvalMode::Stochastic { passes: 3 });
+        assert_eq!(c.set("sigma", 1.0), Err(UnknownKnob("sigma".into())));
     }
 }

@@ -14,7 +14,6 @@ pub mod forward;
 #[cfg(test)]
 mod gradcheck;
 pub mod learners;
-pub mod logvar_adam;
 pub mod network;
 pub mod posterior;
 pub mod trainer;

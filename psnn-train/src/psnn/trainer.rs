@@ -13,7 +13,6 @@ use rayon::prelude::*;
 use super::backward::{add_sample_gradient, Backward, LayerGrad};
 use super::config::PsnnConfig;
 use super::forward::{self, Forward};
-use super::logvar_adam::LogvarAdam;
 use super::network::Network;
 use super::posterior::{self, Gaussian};
 use crate::data::Sample;
@@ -76,8 +75,8 @@ struct Worker {
 
 /// Adam state of the trained buffers (μ and log σ² of every trunk layer and trained head).
 struct Optimiser {
-    trunk: Vec<(Adam, Option<LogvarAdam>)>,
-    heads: Vec<(usize, Adam, Option<LogvarAdam>)>,
+    trunk: Vec<(Adam, Option<Adam>)>,
+    heads: Vec<(usize, Adam, Option<Adam>)>,
 }
 
 impl Optimiser {
@@ -89,9 +88,13 @@ impl Optimiser {
         let pair = |l: &super::network::Layer| {
             (
                 Adam::new(l.mu.len(), cfg.adam),
-                l.logvar
-                    .as_ref()
-                    .map(|v| LogvarAdam::new(v.len(), lv_cfg, cfg.logvar_tensorwise)),
+                l.logvar.as_ref().map(|v| {
+                    if cfg.logvar_tensorwise {
+                        Adam::tensorwise(v.len(), lv_cfg)
+                    } else {
+                        Adam::new(v.len(), lv_cfg)
+                    }
+                }),
             )
         };
         Self {
@@ -139,7 +142,7 @@ fn apply(
                   g: &LayerGrad,
                   prior: Option<&Gaussian>,
                   adam_mu: &mut Adam,
-                  adam_lv: &mut Option<LogvarAdam>| {
+                  adam_lv: &mut Option<Adam>| {
         let mut g_mu: Vec<f32> = g.mu.iter().map(|x| x * inv_b).collect();
         if let (Some(gv), Some(var), Some(a_lv)) = (&g.var, &layer.var, adam_lv) {
             let mut g_lv: Vec<f32> = gv.iter().zip(var).map(|(x, v)| x * inv_b * v).collect();
@@ -157,7 +160,7 @@ fn apply(
         &'a LayerGrad,
         Option<&'a Gaussian>,
         &'a mut Adam,
-        &'a mut Option<LogvarAdam>,
+        &'a mut Option<Adam>,
     );
     let mut jobs: Vec<Job> = Vec::new();
     for (k, (layer, (a, b))) in net.trunk.iter_mut().zip(opt.trunk.iter_mut()).enumerate() {
