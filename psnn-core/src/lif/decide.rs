@@ -139,22 +139,7 @@ pub(crate) fn slot(w: f32) -> Option<usize> {
 #[inline(always)]
 pub(crate) fn decide(w: f32, below: bool, u24: u32) -> Option<bool> {
     let [lo, hi] = *BOUNDS.get(slot(w)?)?;
-    if below {
-        if u24 >= hi {
-            return Some(false);
-        }
-        if u24 < lo {
-            return Some(true);
-        }
-    } else {
-        if u24 < (1 << 24) - hi.min(1 << 24) {
-            return Some(true);
-        }
-        if u24 >= (1 << 24) - lo {
-            return Some(false);
-        }
-    }
-    None
+    settle(lo, hi, below, u24)
 }
 
 /// `w` from which on [`super::SigmaRange`] settles "silent" by one comparison of `u` (|z| ≥ 2).
@@ -173,6 +158,13 @@ pub(crate) fn far_hi() -> u32 {
 pub(crate) fn decide_range(w_min: f32, w_max: f32, below: bool, u24: u32) -> Option<bool> {
     let [_, hi] = *BOUNDS.get(slot(w_min)?)?;
     let [lo, _] = *BOUNDS.get(slot(w_max)?)?;
+    settle(lo, hi, below, u24)
+}
+
+/// The decision from the bounds `[lo, hi]` on the draw: below threshold the spike happens for
+/// `u24 < lo` and not for `u24 ≥ hi`; above threshold mirrored around 2²⁴.
+#[inline(always)]
+fn settle(lo: u32, hi: u32, below: bool, u24: u32) -> Option<bool> {
     if below {
         if u24 >= hi {
             return Some(false);
