@@ -8,6 +8,9 @@
 mod decide;
 pub mod f32math;
 pub mod fixed;
+mod slices;
+
+pub use slices::{escape_sigmas, firing_probabilities};
 
 /// Membrane update, Eq. 1: `u(t) = τ·u(t−1)·(1 − o(t−1)) + I(t)`.
 ///

@@ -35,10 +35,13 @@ pub fn exp(x: f32) -> f32 {
 
 /// `(e^r, k)` with `x = k·ln2 + r` (for `|x| < 89`).
 #[inline(always)]
-fn exp_reduced(x: f32) -> (f32, i32) {
+pub(super) fn exp_reduced(x: f32) -> (f32, i32) {
     // Round x·log₂e to the nearest integer with the 1.5·2²³ trick (|x·log₂e| < 2²²).
-    let kf = (x * LOG2_E + 12_582_912.0) - 12_582_912.0;
-    let k = kf as i32;
+    // k is read from the low mantissa bits of the shifted sum (= `kf as i32` here, but branch- and
+    // conversion-free, so loops over neurons vectorise).
+    let shifted = x * LOG2_E + 12_582_912.0;
+    let kf = shifted - 12_582_912.0;
+    let k = (shifted.to_bits() as i32).wrapping_sub(0x4B40_0000);
     let r = (x - kf * LN2_HI) - kf * LN2_LO;
     let p = 1.0 / 5040.0;
     let p = p * r + 1.0 / 720.0;
@@ -82,10 +85,11 @@ pub fn sqrt(x: f32) -> f32 {
     }
 }
 
+/// The root for normal positive `x` (other inputs give a meaningless value, never a panic).
 #[inline(always)]
-fn sqrt_normal(x: f32) -> f32 {
+pub(super) fn sqrt_normal(x: f32) -> f32 {
     let half = 0.5 * x;
-    let mut r = f32::from_bits(0x5f37_5a86 - (x.to_bits() >> 1));
+    let mut r = f32::from_bits(0x5f37_5a86u32.wrapping_sub(x.to_bits() >> 1));
     r = r * (1.5 - half * r * r);
     r = r * (1.5 - half * r * r);
     let y = x * r;

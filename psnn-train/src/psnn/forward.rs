@@ -135,12 +135,10 @@ fn step<R: rand::Rng + ?Sized>(
         (&u_hist[(t - 1) * n..], &o_hist[(t - 1) * n..])
     };
     // Each neuron's ops run in the contract's order (σ → u → ρ → spike), but in separate passes over
-    // the neurons: the neurons are independent, so the values are the same, and the short loops
-    // overlap the long dependency chains of `sqrt`/`exp` across neurons (or vectorise).
+    // the neurons: the neurons are independent, so the values are the same, and the passes vectorise
+    // (`lif::escape_sigmas` / `lif::firing_probabilities`, bit-identical to the scalar kernels).
     if has_var {
-        for (s, &v) in sigma_cur.iter_mut().zip(&vacc[..n]) {
-            *s = lif::escape_sigma(p.base_sigma, v, p.sigma_floor);
-        }
+        lif::escape_sigmas(p.base_sigma, &vacc[..n], p.sigma_floor, sigma_cur);
     } else {
         sigma_cur.fill(const_sigma);
     }
@@ -158,9 +156,7 @@ fn step<R: rand::Rng + ?Sized>(
             *u = lif::membrane(up, op != 0, p.tau, a);
         }
     }
-    for ((r, &u), &s) in rho_cur.iter_mut().zip(&*u_cur).zip(&*sigma_cur) {
-        *r = lif::firing_probability(u, p.v_th, s);
-    }
+    lif::firing_probabilities(u_cur, p.v_th, sigma_cur, rho_cur);
     match rng {
         Some(r) => {
             for (i, (o, &rho)) in o_cur.iter_mut().zip(&*rho_cur).enumerate() {
