@@ -101,7 +101,7 @@ fn accumulate(acc: &mut [f32], rows: &[f32], active: &[u16]) {
 }
 
 /// One timestep of one layer. `rng = None` is the deterministic rule `u ≥ V_th` (draws nothing).
-fn step<R: rand::Rng + ?Sized>(
+fn step<R: rand::Rng + Clone>(
     layer: &Layer,
     p: &NeuronParams,
     input: &[u16],
@@ -157,33 +157,42 @@ fn step<R: rand::Rng + ?Sized>(
         }
     }
     lif::firing_probabilities(u_cur, p.v_th, sigma_cur, rho_cur);
+    // The spike list is written branch-free (every index stored, the end advanced by the spike):
+    // spikes are unpredictable, and a mispredicted push per neuron cost more than the draw.
+    let start = tape.idx.len();
+    tape.idx.resize(start + n, 0);
+    let list = &mut tape.idx[start..];
+    let mut end = 0usize;
     match rng {
         Some(r) => {
+            // A local copy keeps the generator's state in registers (through `&mut` it is stored
+            // back to memory after every draw, aliasing the output slices).
+            let mut local = (**r).clone();
             for (i, (o, &rho)) in o_cur.iter_mut().zip(&*rho_cur).enumerate() {
-                let spike = lif::bernoulli_spike(rho, r.next_u32());
+                let spike = lif::bernoulli_spike(rho, local.next_u32());
                 *o = spike as u8;
-                if spike {
-                    tape.idx.push(i as u16);
-                }
+                list[end] = i as u16;
+                end += spike as usize;
             }
+            **r = local;
         }
         None => {
             for (i, (o, &u)) in o_cur.iter_mut().zip(&*u_cur).enumerate() {
                 let spike = lif::deterministic_spike(u, p.v_th);
                 *o = spike as u8;
-                if spike {
-                    tape.idx.push(i as u16);
-                }
+                list[end] = i as u16;
+                end += spike as usize;
             }
         }
     }
+    tape.idx.truncate(start + end);
     tape.offsets.push(tape.idx.len() as u32);
     tape.steps += 1;
 }
 
 /// Run `spikes` through the trunk and head `head`; tapes land in `fwd.tapes` (trunk layers, then the
 /// head). `rng = None` runs the deterministic rule.
-pub fn run<R: rand::Rng + ?Sized>(
+pub fn run<R: rand::Rng + Clone>(
     net: &Network,
     head: usize,
     spikes: &SpikeTrain,
@@ -231,7 +240,7 @@ pub fn run<R: rand::Rng + ?Sized>(
 }
 
 /// Head spike counts of one sample (no tape kept beyond `fwd`).
-pub fn counts<R: rand::Rng + ?Sized>(
+pub fn counts<R: rand::Rng + Clone>(
     net: &Network,
     head: usize,
     spikes: &SpikeTrain,
