@@ -81,6 +81,9 @@ pub struct TrainArgs {
     /// Multiplier of KL/N_task.
     #[arg(long)]
     pub kl_scale: Option<f32>,
+    /// γ of PSNN-VCL's curvature correction (precision += γ·N·Fisher after each task; 0 = off).
+    #[arg(long)]
+    pub curvature: Option<f32>,
     /// Learning-rate multiplier of the log-variances.
     #[arg(long)]
     pub logvar_lr_scale: Option<f32>,
@@ -104,7 +107,7 @@ impl TrainArgs {
         }
         set!(tau => tau, v_th => v_th, lambda => lambda, base_sigma => base_sigma,
              init_logvar => init_logvar, prior_var => prior_var, kl_scale => kl_scale,
-             logvar_lr_scale => logvar_lr_scale);
+             curvature => curvature, logvar_lr_scale => logvar_lr_scale);
         if let Some(k) = self.eval_passes {
             p.eval = if k == 0 {
                 EvalMode::Deterministic

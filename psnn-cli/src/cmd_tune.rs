@@ -17,7 +17,7 @@ pub struct TuneCmd {
     #[arg(long, default_value = "psnn-vcl")]
     pub methods: String,
     /// Grid: `key=v1,v2;key2=v3,...` over tau, v_th, lambda, base_sigma, init_logvar, prior_var,
-    /// kl_scale, logvar_lr_scale, lr, init_gain, eval_passes, epochs.
+    /// kl_scale, curvature, logvar_lr_scale, lr, init_gain, eval_passes, epochs.
     #[arg(long, default_value = "")]
     pub grid: String,
     /// Seeds per configuration.

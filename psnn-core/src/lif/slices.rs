@@ -106,7 +106,12 @@ mod tests {
                 escape_sigmas(base, &v[..n], floor, &mut got[..n]);
                 for i in 0..n {
                     let want = escape_sigma(base, v[i], floor);
-                    assert_eq!(got[i].to_bits(), want.to_bits(), "σ({base}, {}, {floor})", v[i]);
+                    assert_eq!(
+                        got[i].to_bits(),
+                        want.to_bits(),
+                        "σ({base}, {}, {floor})",
+                        v[i]
+                    );
                 }
             }
             let mut got = [0f32; 37];
@@ -129,7 +134,10 @@ mod tests {
             let us: [f32; 64] = core::array::from_fn(|i| x + u[i] * 1e-3);
             firing_probabilities(&us, 1.0, &s, &mut got);
             for i in 0..64 {
-                assert_eq!(got[i].to_bits(), firing_probability(us[i], 1.0, 0.25).to_bits());
+                assert_eq!(
+                    got[i].to_bits(),
+                    firing_probability(us[i], 1.0, 0.25).to_bits()
+                );
             }
             x += 0.061;
         }

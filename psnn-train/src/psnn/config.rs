@@ -55,6 +55,9 @@ pub struct PsnnConfig {
     pub prior_var: f32,
     /// Multiplier of KL/N_task in the loss (1.0 = Eq. 8 per sample).
     pub kl_scale: f32,
+    /// γ of the curvature correction ([`super::curvature`]): after each task the trunk precision
+    /// gains `γ·N_task·F` (sampled Fisher of the means). 0 = off (Alg. 1 as written).
+    pub curvature: f32,
     /// Evaluation mode of `predict` (default 5-pass MC voting: the network is trained stochastic, and
     /// voting only costs inference).
     pub eval: EvalMode,
@@ -81,6 +84,7 @@ impl Default for PsnnConfig {
             init_logvar: -11.0,
             prior_var: 1.0,
             kl_scale: 1.0,
+            curvature: 0.0,
             eval: EvalMode::Stochastic { passes: 5 },
             flush_below: 1e-30,
         }
@@ -101,7 +105,7 @@ impl std::error::Error for UnknownKnob {}
 
 impl PsnnConfig {
     /// The knobs [`PsnnConfig::set`] takes, by name (the tuning grid's keys).
-    pub const KNOBS: [&'static str; 11] = [
+    pub const KNOBS: [&'static str; 12] = [
         "tau",
         "v_th",
         "lambda",
@@ -109,6 +113,7 @@ impl PsnnConfig {
         "init_logvar",
         "prior_var",
         "kl_scale",
+        "curvature",
         "logvar_lr_scale",
         "logvar_tensorwise",
         "init_gain",
@@ -127,6 +132,7 @@ impl PsnnConfig {
             "init_logvar" => self.init_logvar = v,
             "prior_var" => self.prior_var = v,
             "kl_scale" => self.kl_scale = v,
+            "curvature" => self.curvature = v,
             "logvar_lr_scale" => self.logvar_lr_scale = v,
             "logvar_tensorwise" => self.logvar_tensorwise = v != 0.0,
             "init_gain" => self.init_gain = v,

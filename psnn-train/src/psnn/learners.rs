@@ -273,6 +273,11 @@ impl ContinualLearner for PsnnVcl {
         for l in self.net.trunk.iter_mut().chain(self.net.heads.iter_mut()) {
             l.canonicalise();
         }
+        if self.cfg.curvature > 0.0 {
+            let fisher =
+                super::curvature::trunk_fisher(&self.net, &it, &self.cfg, self.seed, task_id);
+            super::curvature::sharpen(&mut self.net, &fisher, self.cfg.curvature, task.train.len());
+        }
         // Alg. 1 line 6: this posterior is the next task's prior.
         self.trunk_prior = self.net.trunk.iter().map(Gaussian::of_layer).collect();
     }

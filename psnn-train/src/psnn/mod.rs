@@ -10,6 +10,7 @@
 
 pub mod backward;
 pub mod config;
+pub mod curvature;
 pub mod forward;
 #[cfg(test)]
 mod gradcheck;
