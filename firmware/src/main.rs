@@ -21,7 +21,16 @@ type Pot = f32;
 /// The benchmark network: two trunk layers of ≤ 128 neurons, heads of ≤ 36 classes.
 type Net<'m> = Engine<'m, Pot, 2, 128, 36>;
 
-static MODEL: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/model.psnn"));
+/// The model bytes at a 4-aligned address: a format-2 file then gives the engine 4-aligned f32 arrays
+/// (one `vldr` per weight instead of four byte loads or an `ldr` + `vmov`).
+#[repr(C, align(4))]
+struct Aligned<T: ?Sized>(T);
+
+static MODEL_ALIGNED: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    env!("OUT_DIR"),
+    "/model.psnn"
+)));
+static MODEL: &[u8] = &MODEL_ALIGNED.0;
 static VECTORS: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/samples.bin"));
 
 /// Start of a measured region (instruction counts under QEMU's plugin). Distinct bodies so LLVM

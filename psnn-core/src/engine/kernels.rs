@@ -78,15 +78,73 @@ const BLOCK_F32: usize = 8;
 /// Neurons per block on the fixed path (codes and σ² codes are summed in separate passes).
 const BLOCK_FIXED: usize = 8;
 
+/// A layer's f32 array: 4-aligned words (`&[f32]`: a version-2 file in an aligned buffer; one FPU load
+/// per element) or little-endian bytes ([`LeBytes`]: version-1 files, unaligned buffers; each element
+/// assembled from four bytes). Both give the same values, hence the same sums and spikes.
+trait F32Array: Copy {
+    /// Element `k` (0.0 beyond the end).
+    fn at(self, k: usize) -> f32;
+    /// `acc[b] += self[off + b]` for each `b < B`, in order, if the whole block is in range.
+    fn add_block<const B: usize>(self, off: usize, acc: &mut [f32; B]);
+}
+
+/// An f32 array stored as little-endian bytes at any alignment.
+#[derive(Clone, Copy)]
+struct LeBytes<'a>(&'a [u8]);
+
+impl F32Array for &[f32] {
+    #[inline(always)]
+    fn at(self, k: usize) -> f32 {
+        self.get(k).copied().unwrap_or(0.0)
+    }
+
+    #[inline(always)]
+    fn add_block<const B: usize>(self, off: usize, acc: &mut [f32; B]) {
+        // `get(off..)` then `get(..B)`: no overflow check on `off + B`.
+        if let Some(w) = self.get(off..).and_then(|r| r.get(..B)) {
+            match (
+                <&mut [f32; 8]>::try_from(&mut acc[..]),
+                <&[f32; 8]>::try_from(w),
+            ) {
+                (Ok(a), Ok(w)) => {
+                    a[0] += w[0];
+                    a[1] += w[1];
+                    a[2] += w[2];
+                    a[3] += w[3];
+                    a[4] += w[4];
+                    a[5] += w[5];
+                    a[6] += w[6];
+                    a[7] += w[7];
+                }
+                _ => acc.iter_mut().zip(w).for_each(|(a, w)| *a += *w),
+            }
+        }
+    }
+}
+
+impl F32Array for LeBytes<'_> {
+    #[inline(always)]
+    fn at(self, k: usize) -> f32 {
+        self.0.get(4 * k..4 * k + 4).map_or(0.0, word)
+    }
+
+    #[inline(always)]
+    fn add_block<const B: usize>(self, off: usize, acc: &mut [f32; B]) {
+        if let Some(w) = self.0.get(4 * off..).and_then(|r| r.get(..4 * B)) {
+            add_f32(acc, w);
+        }
+    }
+}
+
 /// Sum the `B` weights (and variances) starting at neuron `i0` over the active rows, f32.
-/// The per-row adds are written out ([`add_f32`]) so that they unroll even at `opt-level = "s"` and the
-/// accumulators stay in registers. Not inlined: inside the neuron loop the 16 accumulators competed with
-/// the inlined neuron's constants for the FPU registers and spilled on every row; a call per block of 8
-/// neurons is cheaper.
+/// The per-row adds are written out ([`add_f32`], [`F32Array::add_block`]) so that they unroll even at
+/// `opt-level = "s"` and the accumulators stay in registers. Not inlined: inside the neuron loop the 16
+/// accumulators competed with the inlined neuron's constants for the FPU registers and spilled on every
+/// row; a call per block of 8 neurons is cheaper.
 #[inline(never)]
-fn sum_block_f32<const B: usize, I: Iterator<Item = usize>>(
-    mu: &[u8],
-    var: Option<&[u8]>,
+fn sum_block_f32<const B: usize, A: F32Array, I: Iterator<Item = usize>>(
+    mu: A,
+    var: Option<A>,
     n_out: usize,
     i0: usize,
     input: I,
@@ -99,21 +157,15 @@ fn sum_block_f32<const B: usize, I: Iterator<Item = usize>>(
         Some(var) => {
             let mut acc = [0.0f32; B];
             for j in input {
-                let off = 4 * (j * n_out + i0);
-                if let (Some(w), Some(v)) = (mu.get(off..off + 4 * B), var.get(off..off + 4 * B)) {
-                    add_f32(&mut cur, w);
-                    add_f32(&mut acc, v);
-                }
+                let off = j * n_out + i0;
+                mu.add_block(off, &mut cur);
+                var.add_block(off, &mut acc);
             }
             *vs = acc;
         }
         None => {
-            // Row start by one multiply-add; `get(off..)` then `get(..4B)` needs no overflow check.
-            let (stride, base) = (4 * n_out, 4 * i0);
             for j in input {
-                if let Some(w) = mu.get(j * stride + base..).and_then(|r| r.get(..4 * B)) {
-                    add_f32(&mut cur, w);
-                }
+                mu.add_block(j * n_out + i0, &mut cur);
             }
         }
     }
@@ -173,21 +225,20 @@ impl<P> Neurons<'_, P> {
 
 /// A layer's variances, for summing one neuron's on demand.
 #[cfg_attr(feature = "fast-math", allow(dead_code))]
-struct LazyVar<'v, I> {
-    var: &'v [u8],
+struct LazyVar<A, I> {
+    var: A,
     n_out: usize,
     input: I,
 }
 
 #[cfg_attr(feature = "fast-math", allow(dead_code))]
-impl<I: Iterator<Item = usize> + Clone> LazyVar<'_, I> {
+impl<A: F32Array, I: Iterator<Item = usize> + Clone> LazyVar<A, I> {
     /// Neuron `i`'s variance sum: the same additions in the same order as the block sums.
     #[inline(never)]
     fn sum(&self, i: usize) -> f32 {
         let mut vs = 0.0f32;
         for j in self.input.clone() {
-            let off = 4 * (j * self.n_out + i);
-            vs += self.var.get(off..off + 4).map_or(0.0, word);
+            vs += self.var.at(j * self.n_out + i);
         }
         vs
     }
@@ -208,14 +259,14 @@ impl Neurons<'_, NeuronParams> {
     /// Membrane, then the firing rule, for neuron `i` with its current and variance sum (`vs`, or on
     /// demand from `lazy`).
     #[inline(always)]
-    fn fire_f32<I: Iterator<Item = usize> + Clone, R>(
+    fn fire_f32<A: F32Array, I: Iterator<Item = usize> + Clone, R>(
         &mut self,
         i: usize,
         u: &mut f32,
         current: f32,
         vs: f32,
         range: &R,
-        lazy: Option<&LazyVar<'_, I>>,
+        lazy: Option<&LazyVar<A, I>>,
     ) where
         R: DecideRange,
     {
@@ -265,6 +316,72 @@ impl DecideRange for () {
     }
 }
 
+/// One f32 layer step over the layer's arrays `mu`, `var` (words or bytes: same results).
+#[allow(clippy::too_many_arguments)]
+fn step_f32<A: F32Array, I: Iterator<Item = usize> + Clone>(
+    p: &NeuronParams,
+    layer: &LayerView<'_>,
+    mu: A,
+    var: Option<A>,
+    input: I,
+    u: &mut [f32],
+    prev_spikes: &[u8],
+    new_spikes: &mut [u8],
+    mode: Mode,
+    rng: &mut Xoshiro128PlusPlus,
+) -> usize {
+    let n_out = layer.n_out().min(u.len());
+    // σ only matters for the stochastic rule: deterministic mode skips the variance sum.
+    let need_var = layer.has_variance() && mode == Mode::Stochastic;
+    let var = var.filter(|_| need_var);
+    // A stochastic VCL layer sums a neuron's variances only when the draw is not decided for every
+    // variance sum up to the layer's bound (`lif::SigmaRange`): most never are.
+    #[cfg(not(feature = "fast-math"))]
+    let lazy = var.map(|var| LazyVar {
+        var,
+        n_out,
+        input: input.clone(),
+    });
+    #[cfg(not(feature = "fast-math"))]
+    let range = lif::SigmaRange::new(
+        p.v_th,
+        p.base_sigma,
+        var.map_or(0.0, |_| {
+            var_sum_bound(layer.var_max_f32(), input.clone().count())
+        }),
+        p.sigma_floor,
+    );
+    #[cfg(feature = "fast-math")]
+    let (lazy, range): (Option<LazyVar<A, I>>, ()) = (None, ());
+    let var = var.filter(|_| lazy.is_none());
+    let mut nn = Neurons {
+        p: *p,
+        mode,
+        prev: prev_spikes,
+        pi: 0,
+        out: new_spikes,
+        n: 0,
+        rng: rng.clone(),
+    };
+    let (blocks, tail) = u[..n_out].split_at_mut(n_out - n_out % BLOCK_F32);
+    let mut vs = [0.0f32; BLOCK_F32];
+    for (b, ub) in blocks.chunks_exact_mut(BLOCK_F32).enumerate() {
+        let i0 = b * BLOCK_F32;
+        let cur = sum_block_f32(mu, var, n_out, i0, input.clone(), &mut vs);
+        for (k, u) in ub.iter_mut().enumerate() {
+            nn.fire_f32(i0 + k, u, cur[k], vs[k], &range, lazy.as_ref());
+        }
+    }
+    let i0 = blocks.len();
+    let mut vs = [0.0f32; 1];
+    for (k, u) in tail.iter_mut().enumerate() {
+        let cur = sum_block_f32(mu, var, n_out, i0 + k, input.clone(), &mut vs);
+        nn.fire_f32(i0 + k, u, cur[0], vs[0], &range, lazy.as_ref());
+    }
+    *rng = nn.rng;
+    nn.n
+}
+
 impl Potential for f32 {
     const NUMERIC: Numeric = Numeric::F32;
     type Params = NeuronParams;
@@ -290,57 +407,37 @@ impl Potential for f32 {
         mode: Mode,
         rng: &mut Xoshiro128PlusPlus,
     ) -> usize {
-        let n_out = layer.n_out().min(u.len());
-        // σ only matters for the stochastic rule: deterministic mode skips the variance sum.
-        let need_var = layer.has_variance() && mode == Mode::Stochastic;
-        let (mu, var) = layer.raw();
-        let var = var.filter(|_| need_var);
-        // A stochastic VCL layer sums a neuron's variances only when the draw is not decided for every
-        // variance sum up to the layer's bound (`lif::SigmaRange`): most never are.
-        #[cfg(not(feature = "fast-math"))]
-        let lazy = var.map(|var| LazyVar {
-            var,
-            n_out,
-            input: input.clone(),
-        });
-        #[cfg(not(feature = "fast-math"))]
-        let range = lif::SigmaRange::new(
-            p.v_th,
-            p.base_sigma,
-            var.map_or(0.0, |_| {
-                var_sum_bound(layer.var_max_f32(), input.clone().count())
-            }),
-            p.sigma_floor,
-        );
-        #[cfg(feature = "fast-math")]
-        let (lazy, range): (Option<LazyVar<'_, I>>, ()) = (None, ());
-        let var = var.filter(|_| lazy.is_none());
-        let mut nn = Neurons {
-            p: *p,
-            mode,
-            prev: prev_spikes,
-            pi: 0,
-            out: new_spikes,
-            n: 0,
-            rng: rng.clone(),
-        };
-        let (blocks, tail) = u[..n_out].split_at_mut(n_out - n_out % BLOCK_F32);
-        let mut vs = [0.0f32; BLOCK_F32];
-        for (b, ub) in blocks.chunks_exact_mut(BLOCK_F32).enumerate() {
-            let i0 = b * BLOCK_F32;
-            let cur = sum_block_f32(mu, var, n_out, i0, input.clone(), &mut vs);
-            for (k, u) in ub.iter_mut().enumerate() {
-                nn.fire_f32(i0 + k, u, cur[k], vs[k], &range, lazy.as_ref());
+        // Aligned words when the file sits 4-aligned in memory (version 2), else the same values byte-wise.
+        match (layer.mu_words(), layer.var_words()) {
+            (Some(mu), Some(var)) => step_f32(
+                p,
+                layer,
+                mu,
+                var,
+                input,
+                u,
+                prev_spikes,
+                new_spikes,
+                mode,
+                rng,
+            ),
+            _ => {
+                let (mu, var) = layer.raw();
+                let (mu, var) = (LeBytes(mu), var.map(LeBytes));
+                step_f32(
+                    p,
+                    layer,
+                    mu,
+                    var,
+                    input,
+                    u,
+                    prev_spikes,
+                    new_spikes,
+                    mode,
+                    rng,
+                )
             }
         }
-        let i0 = blocks.len();
-        let mut vs = [0.0f32; 1];
-        for (k, u) in tail.iter_mut().enumerate() {
-            let cur = sum_block_f32(mu, var, n_out, i0 + k, input.clone(), &mut vs);
-            nn.fire_f32(i0 + k, u, cur[0], vs[0], &range, lazy.as_ref());
-        }
-        *rng = nn.rng;
-        nn.n
     }
 
     fn logit(p: &NeuronParams, count: u16) -> f32 {

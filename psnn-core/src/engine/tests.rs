@@ -496,3 +496,84 @@ fn in_place_load_and_iterator_steps_equal_new_and_step() {
     );
     assert_eq!(b.timestep(), 25);
 }
+
+/// `bytes` copied to `offset` bytes past a 4-aligned address (a `u32` buffer viewed as bytes).
+fn place<'s>(bytes: &[u8], offset: usize, store: &'s mut Vec<u32>) -> &'s [u8] {
+    *store = std::vec![0u32; (bytes.len() + offset).div_ceil(4)];
+    let all: &mut [u8] = bytemuck::cast_slice_mut(store.as_mut_slice());
+    all[offset..offset + bytes.len()].copy_from_slice(bytes);
+    &all[offset..offset + bytes.len()]
+}
+
+/// Every potential (bits), spike list and the random stream over a window, both modes.
+fn full_trace(model: &Model<'_>, window: &[Vec<u16>]) -> Vec<Vec<u32>> {
+    let mut out = Vec::new();
+    for mode in [Mode::Stochastic, Mode::Deterministic] {
+        let mut e = Engine::<f32, 2, 32, 8>::new(model, 1, mode, 99).unwrap();
+        for active in window {
+            e.step(active).unwrap();
+            let mut row: Vec<u32> = Vec::new();
+            for l in 0..2 {
+                let s = e.layer(l).unwrap();
+                row.extend(s.potentials().iter().map(|x| x.to_bits()));
+                row.extend(s.spikes().iter().map(|&x| u32::from(x)));
+            }
+            row.extend(e.head_state().potentials().iter().map(|x| x.to_bits()));
+            row.extend(e.counts().iter().map(|&c| u32::from(c)));
+            out.push(row);
+        }
+        out.push(std::vec![e.rng().clone().next_u32()]);
+    }
+    out
+}
+
+/// Format versions 1 and 2 and the two f32 array paths (aligned words, bytes at any alignment) run the
+/// same network: bit-identical potentials, spikes and random streams, equal to the contract.
+#[cfg(not(feature = "fast-math"))]
+#[test]
+fn word_and_byte_paths_and_format_versions_agree() {
+    use crate::model::encode::{encode_version, encoded_len_version};
+    for vcl in [false, true] {
+        let m = OwnedModel::random(11, &[40, 24, 16], &[5, 3], 3.0, vcl);
+        let window = random_window(5, 40, 30, 0.2);
+        let contract = contract_forward(&m, 1, &window, 99);
+        let mut want: Option<Vec<Vec<u32>>> = None;
+        for (version, offset) in [
+            (2u16, 0usize),
+            (2, 1),
+            (2, 2),
+            (2, 3),
+            (2, 4),
+            (1, 0),
+            (1, 1),
+        ] {
+            let bytes = m.with_parts(|p| {
+                let mut b = std::vec![0u8; encoded_len_version(p, Numeric::F32, version)];
+                encode_version(p, Numeric::F32, version, &mut b).unwrap();
+                b
+            });
+            let mut store = Vec::new();
+            let placed = place(&bytes, offset, &mut store);
+            let model = Model::decode(placed).unwrap();
+            if version == 2 {
+                for l in model.layers().iter().chain(model.heads()) {
+                    let aligned = offset % 4 == 0;
+                    assert_eq!(l.mu_words().is_some(), aligned, "v2 at +{offset}");
+                    // Without variances there is nothing to align (`Some(None)`).
+                    assert_eq!(l.var_words().is_some(), aligned || !vcl, "v2 at +{offset}");
+                    assert_eq!(l.var_words().is_some_and(|v| v.is_some()), aligned && vcl);
+                }
+            }
+            let trace = full_trace(&model, &window);
+            // The stochastic potentials are the contract's.
+            for (t, step) in contract.iter().enumerate() {
+                let u: Vec<u32> = step[0].iter().map(|x| x.to_bits()).collect();
+                assert_eq!(trace[t][..u.len()], u[..], "v{version} +{offset} t={t}");
+            }
+            match &want {
+                None => want = Some(trace),
+                Some(w) => assert_eq!(&trace, w, "v{version} at +{offset}"),
+            }
+        }
+    }
+}

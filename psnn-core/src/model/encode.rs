@@ -90,27 +90,51 @@ fn param_bits(parts: &ModelParts<'_>, numeric: Numeric) -> [u32; 5] {
     })
 }
 
+/// Zero bytes of padding before an array of `len` bytes whose pad field starts at `pos`: the pad field
+/// (varint length ≤ 3, one byte) and the array's varint length put the array's first byte at a multiple
+/// of 4 from the file start (format version 2).
+pub(crate) fn pad_for(pos: usize, len: usize) -> usize {
+    let start = pos.wrapping_add(1).wrapping_add(varint_len(len as u32));
+    (4 - start % 4) % 4
+}
+
+/// Position after a padded array of `len` bytes whose pad field starts at `pos` (saturating).
+fn after_array(pos: usize, len: usize, version: u16) -> usize {
+    let pad = if version >= 2 {
+        1 + pad_for(pos, len)
+    } else {
+        0
+    };
+    pos.saturating_add(pad).saturating_add(bytes_len(len))
+}
+
 /// Exact byte length [`encode`] will write for `parts`.
 #[must_use]
 pub fn encoded_len(parts: &ModelParts<'_>, numeric: Numeric) -> usize {
+    encoded_len_version(parts, numeric, FORMAT_VERSION)
+}
+
+pub(crate) fn encoded_len_version(parts: &ModelParts<'_>, numeric: Numeric, version: u16) -> usize {
     let params: usize = param_bits(parts, numeric)
         .iter()
         .map(|&b| varint_len(b))
         .sum();
-    let layers = parts
+    let pos = parts
         .layers
         .iter()
         .chain(parts.heads)
-        .fold(0usize, |acc, l| {
+        .fold(HEADER_LEN + params + 2, |pos, l| {
             // Saturating: absurd shapes give a huge length (and `encode` rejects them) instead of a panic.
             let n = l.n_in.saturating_mul(l.n_out);
-            let var = l.var.map_or(0, |_| bytes_len(var_bytes(numeric, n)));
-            let fixed = varint_len(l.n_in as u32) + varint_len(l.n_out as u32) + 3;
-            acc.saturating_add(fixed)
-                .saturating_add(bytes_len(mu_bytes(numeric, n)))
-                .saturating_add(var)
+            let fixed = varint_len(l.n_in as u32) + varint_len(l.n_out as u32) + 2;
+            let pos = after_array(pos.saturating_add(fixed), mu_bytes(numeric, n), version);
+            let pos = pos.saturating_add(1);
+            match l.var {
+                Some(_) => after_array(pos, var_bytes(numeric, n), version),
+                None => pos,
+            }
         });
-    (HEADER_LEN + params + 2 + 4).saturating_add(layers)
+    pos.saturating_add(4)
 }
 
 fn validate(parts: &ModelParts<'_>) -> Result<(), EncodeError> {
@@ -153,6 +177,7 @@ fn validate(parts: &ModelParts<'_>) -> Result<(), EncodeError> {
 struct Writer<'b> {
     buf: &'b mut [u8],
     pos: usize,
+    version: u16,
 }
 
 impl Writer<'_> {
@@ -168,6 +193,15 @@ impl Writer<'_> {
             v >>= 7;
         }
         self.byte(v as u8);
+    }
+    /// The pad field (version 2) and the varint length of an array of `len` bytes that follows.
+    fn array_head(&mut self, len: usize) {
+        if self.version >= 2 {
+            let pad = pad_for(self.pos, len);
+            self.byte(pad as u8);
+            (0..pad).for_each(|_| self.byte(0));
+        }
+        self.varint(len as u32);
     }
 }
 
@@ -223,14 +257,14 @@ fn write_layer(w: &mut Writer<'_>, l: &LayerParts<'_>, numeric: Numeric) {
         Numeric::F32 => {
             w.byte(0);
             w.byte(0);
-            w.varint((4 * n) as u32);
+            w.array_head(4 * n);
             l.mu.iter()
                 .for_each(|x| x.to_le_bytes().iter().for_each(|&b| w.byte(b)));
             match l.var {
                 None => w.byte(0),
                 Some(v) => {
                     w.byte(1);
-                    w.varint((4 * n) as u32);
+                    w.array_head(4 * n);
                     v.iter()
                         .for_each(|x| x.to_le_bytes().iter().for_each(|&b| w.byte(b)));
                 }
@@ -241,14 +275,14 @@ fn write_layer(w: &mut Writer<'_>, l: &LayerParts<'_>, numeric: Numeric) {
             let e0 = l.var.map_or(0, var_base_exponent);
             w.byte(shift);
             w.byte(e0);
-            w.varint(n as u32);
+            w.array_head(n);
             l.mu.iter()
                 .for_each(|&x| w.byte(weight_code(x, shift) as u8));
             match l.var {
                 None => w.byte(0),
                 Some(v) => {
                     w.byte(1);
-                    w.varint(n.div_ceil(2) as u32);
+                    w.array_head(n.div_ceil(2));
                     for pair in v.chunks(2) {
                         let lo = var_code(pair[0], e0);
                         let hi = pair.get(1).map_or(0, |&x| var_code(x, e0));
@@ -260,20 +294,35 @@ fn write_layer(w: &mut Writer<'_>, l: &LayerParts<'_>, numeric: Numeric) {
     }
 }
 
-/// Encode `parts` into `out`; returns the bytes written ([`encoded_len`]). Quantises for [`Numeric::Fixed`].
+/// Encode `parts` into `out` in the current format version; returns the bytes written ([`encoded_len`]).
+/// Quantises for [`Numeric::Fixed`].
 pub fn encode(
     parts: &ModelParts<'_>,
     numeric: Numeric,
     out: &mut [u8],
 ) -> Result<usize, EncodeError> {
+    encode_version(parts, numeric, FORMAT_VERSION, out)
+}
+
+/// [`encode`] in format `version` (1 or 2; tests write version-1 files to check that they still decode).
+pub(crate) fn encode_version(
+    parts: &ModelParts<'_>,
+    numeric: Numeric,
+    version: u16,
+    out: &mut [u8],
+) -> Result<usize, EncodeError> {
     validate(parts)?;
-    let needed = encoded_len(parts, numeric);
+    let needed = encoded_len_version(parts, numeric, version);
     if out.len() < needed {
         return Err(EncodeError::BufferTooSmall { needed });
     }
-    let mut w = Writer { buf: out, pos: 0 };
+    let mut w = Writer {
+        buf: out,
+        pos: 0,
+        version,
+    };
     MAGIC.iter().for_each(|&b| w.byte(b));
-    FORMAT_VERSION.to_le_bytes().iter().for_each(|&b| w.byte(b));
+    version.to_le_bytes().iter().for_each(|&b| w.byte(b));
     w.byte(numeric.tag());
     w.byte(0);
     param_bits(parts, numeric).iter().for_each(|&b| w.varint(b));

@@ -201,6 +201,23 @@ impl<'a> LayerView<'a> {
             .map_or(0.0, word)
     }
 
+    /// The f32 weights as words, when the bytes are 4-aligned in memory (a version-2 file in a 4-aligned
+    /// buffer) on a little-endian target: the engine then loads each weight with one FPU load. `None`
+    /// otherwise (the engine reads the same values byte-wise: identical results).
+    #[inline]
+    pub(crate) fn mu_words(&self) -> Option<&'a [f32]> {
+        words(self.mu)
+    }
+
+    /// The f32 variances as words: `Some(None)` without variances, `None` if they are not 4-aligned.
+    #[inline]
+    pub(crate) fn var_words(&self) -> Option<Option<&'a [f32]>> {
+        match self.var {
+            None => Some(None),
+            Some(v) => words(v).map(Some),
+        }
+    }
+
     /// Fixed weight code `k`.
     #[inline(always)]
     pub(crate) fn code_at(&self, k: usize) -> i8 {
@@ -227,6 +244,16 @@ impl<'a> LayerView<'a> {
     #[must_use]
     pub fn raw(&self) -> (&'a [u8], Option<&'a [u8]>) {
         (self.mu, self.var)
+    }
+}
+
+/// `bytes` as little-endian f32 words, if aligned (and the target is little-endian).
+#[inline]
+fn words(bytes: &[u8]) -> Option<&[f32]> {
+    if cfg!(target_endian = "little") {
+        bytemuck::try_cast_slice(bytes).ok()
+    } else {
+        None
     }
 }
 

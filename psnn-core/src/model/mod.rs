@@ -4,10 +4,13 @@
 //! `"PSNN"` · version `u16` LE · numeric tag `u8` (0 = f32, 1 = fixed) · reserved `0u8` · postcard body ·
 //! CRC-32 LE of everything before it. The body is `params: [u32; 5]` (f32 bits or Q16.16 bits of τ, V_th,
 //! λ, σ₀, σ_floor), `n_layers: u8`, `n_heads: u8`, then each trunk layer (input first) and each head as
-//! `n_in: u32, n_out: u32, shift: u8, var_e0: u8, mu: bytes, var: Option<bytes>` (postcard varints).
+//! `n_in: u32, n_out: u32, shift: u8, var_e0: u8, mu: bytes, var: Option<bytes>` (postcard varints);
+//! from version 2 on, each of `mu` and `var` is preceded by a pad field (a byte string of 0–3 zeros) that
+//! puts the array's first byte at a multiple of 4 from the file start, so that a 4-aligned file (e.g. an
+//! aligned `include_bytes!`) gives the engine 4-aligned f32 arrays (`vldr`, not four byte loads).
 //! Weights are presynaptic-major: `mu[j·n_out + i]` is the weight from input j to neuron i.
 
-mod encode;
+pub(crate) mod encode;
 mod layer;
 
 pub use encode::{encode, encoded_len, EncodeError};
@@ -20,8 +23,9 @@ use serde::Deserialize;
 
 /// File magic, the first four bytes.
 pub const MAGIC: [u8; 4] = *b"PSNN";
-/// Current format version. Decoders accept versions `1..=FORMAT_VERSION`.
-pub const FORMAT_VERSION: u16 = 1;
+/// Current format version (2: arrays 4-aligned by padding). Decoders accept versions `1..=FORMAT_VERSION`;
+/// version-1 files (no padding) decode to the same model and run through the byte-wise path.
+pub const FORMAT_VERSION: u16 = 2;
 /// Most trunk (hidden) layers a model may have.
 pub const MAX_LAYERS: usize = 4;
 /// Most task heads a model may have.
@@ -87,6 +91,8 @@ pub enum DecodeError {
     UnknownNumeric(u8),
     /// The postcard body does not parse (cut short or garbled).
     Malformed,
+    /// A version-2 pad field is longer than 3 bytes, not zero, or does not align its array.
+    BadPadding,
     /// Bytes left over between the body and the CRC.
     TrailingBytes,
     /// Zero trunk layers or zero heads.
@@ -117,6 +123,7 @@ impl core::fmt::Display for DecodeError {
             DecodeError::BadCrc => f.write_str("model CRC-32 mismatch (corrupted bytes)"),
             DecodeError::UnknownNumeric(t) => write!(f, "unknown numeric tag {t}"),
             DecodeError::Malformed => f.write_str("model body malformed"),
+            DecodeError::BadPadding => f.write_str("model array padding invalid"),
             DecodeError::TrailingBytes => f.write_str("trailing bytes after model body"),
             DecodeError::Empty => f.write_str("model has no layers or no heads"),
             DecodeError::TooManyLayers => {
@@ -154,8 +161,9 @@ struct BodyHead {
     n_heads: u8,
 }
 
+/// A layer record of format version 1.
 #[derive(Deserialize)]
-struct LayerWire<'a> {
+struct LayerWireV1<'a> {
     n_in: u32,
     n_out: u32,
     shift: u8,
@@ -163,6 +171,38 @@ struct LayerWire<'a> {
     mu: &'a [u8],
     #[serde(borrow)]
     var: Option<&'a [u8]>,
+}
+
+/// An array of format version 2: zero padding, then the array, starting 4-aligned in the file.
+#[derive(Deserialize)]
+struct PaddedWire<'a> {
+    pad: &'a [u8],
+    data: &'a [u8],
+}
+
+/// A layer record of format version 2.
+#[derive(Deserialize)]
+struct LayerWireV2<'a> {
+    n_in: u32,
+    n_out: u32,
+    shift: u8,
+    var_e0: u8,
+    #[serde(borrow)]
+    mu: PaddedWire<'a>,
+    #[serde(borrow)]
+    var: Option<PaddedWire<'a>>,
+}
+
+impl<'a> PaddedWire<'a> {
+    /// The array, if its padding is valid: ≤ 3 zero bytes that put it 4-aligned relative to `file`.
+    fn data(&self, file: &[u8]) -> Result<&'a [u8], DecodeError> {
+        // Offsets inside `file` by address difference (the body is borrowed from it); no unsafe.
+        let offset = (self.data.as_ptr() as usize).wrapping_sub(file.as_ptr() as usize);
+        if self.pad.len() > 3 || self.pad.iter().any(|&b| b != 0) || offset % 4 != 0 {
+            return Err(DecodeError::BadPadding);
+        }
+        Ok(self.data)
+    }
 }
 
 /// A decoded model borrowing its weights from the byte slice (e.g. `include_bytes!` in flash).
@@ -253,11 +293,19 @@ impl<'a> Model<'a> {
         self.params = bh.params;
         self.check_params()?;
         for k in 0..n_layers + n_heads {
-            let (w, rest): (LayerWire<'a>, &'a [u8]) =
-                postcard::take_from_bytes(body).map_err(|_| DecodeError::Malformed)?;
-            body = rest;
-            let view =
-                LayerView::from_wire(numeric, w.n_in, w.n_out, w.shift, w.var_e0, w.mu, w.var)?;
+            let view = if version == 1 {
+                let (w, rest): (LayerWireV1<'a>, &'a [u8]) =
+                    postcard::take_from_bytes(body).map_err(|_| DecodeError::Malformed)?;
+                body = rest;
+                LayerView::from_wire(numeric, w.n_in, w.n_out, w.shift, w.var_e0, w.mu, w.var)?
+            } else {
+                let (w, rest): (LayerWireV2<'a>, &'a [u8]) =
+                    postcard::take_from_bytes(body).map_err(|_| DecodeError::Malformed)?;
+                body = rest;
+                let var = w.var.map(|v| v.data(bytes)).transpose()?;
+                let mu = w.mu.data(bytes)?;
+                LayerView::from_wire(numeric, w.n_in, w.n_out, w.shift, w.var_e0, mu, var)?
+            };
             let slot = if k < n_layers {
                 self.layers.get_mut(k)
             } else {

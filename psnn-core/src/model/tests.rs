@@ -106,11 +106,17 @@ fn header_errors() {
     b[0] = b'X';
     assert_eq!(Model::decode(&b).unwrap_err(), DecodeError::BadMagic);
     let mut b = bytes.clone();
-    b[4] = 2;
+    b[4] = 3;
     fix_crc(&mut b);
     assert_eq!(
         Model::decode(&b).unwrap_err(),
-        DecodeError::UnsupportedVersion(2)
+        DecodeError::UnsupportedVersion(3)
+    );
+    b[4] = 0;
+    fix_crc(&mut b);
+    assert_eq!(
+        Model::decode(&b).unwrap_err(),
+        DecodeError::UnsupportedVersion(0)
     );
     let mut b = bytes.clone();
     b[6] = 7;
@@ -319,12 +325,33 @@ fn golden_parts<R>(f: impl FnOnce(&ModelParts<'_>) -> R) -> R {
 #[test]
 fn golden_v1_file() {
     let bytes = golden_parts(|p| {
-        let mut buf = std::vec![0u8; encoded_len(p, Numeric::Fixed)];
-        encode(p, Numeric::Fixed, &mut buf).unwrap();
+        let mut buf = std::vec![0u8; encode::encoded_len_version(p, Numeric::Fixed, 1)];
+        encode::encode_version(p, Numeric::Fixed, 1, &mut buf).unwrap();
         buf
     });
     let golden: &[u8] = &GOLDEN_V1;
     assert_eq!(bytes, golden);
+    check_golden_model(golden);
+    // Version 2 holds the same model.
+    assert_eq!(
+        Model::decode(&GOLDEN_V2).unwrap().layers(),
+        Model::decode(golden).unwrap().layers()
+    );
+}
+
+#[test]
+fn golden_v2_file() {
+    let bytes = golden_parts(|p| {
+        let mut buf = std::vec![0u8; encoded_len(p, Numeric::Fixed)];
+        assert_eq!(encode(p, Numeric::Fixed, &mut buf), Ok(GOLDEN_V2.len()));
+        buf
+    });
+    let golden: &[u8] = &GOLDEN_V2;
+    assert_eq!(bytes, golden);
+    check_golden_model(golden);
+}
+
+fn check_golden_model(golden: &[u8]) {
     let m = Model::decode(golden).unwrap();
     let l = &m.layers()[0];
     assert_eq!((l.shift(), l.var_e0()), (6, 4));
@@ -349,6 +376,15 @@ const GOLDEN_V1: [u8; 48] = [
     0x01, 0x02, 0xf0, 0xf4, 0x02, 0x01, 0x07, 0x00, 0x02, 0x60, 0xa0, 0x00, 0x04, 0xec, 0x07, 0x88,
 ];
 
+/// Version 2 (FORMAT.md): the v1 bytes with a pad field before each array so that the array starts at
+/// a multiple of 4: layer μ pad 3 (data at 32), σ² pad 1 (data at 40), head μ pad 0 (data at 48).
+const GOLDEN_V2: [u8; 55] = [
+    0x50, 0x53, 0x4e, 0x4e, 0x02, 0x00, 0x01, 0x00, 0x80, 0x80, 0x02, 0x80, 0x80, 0x04, 0xb3, 0x66,
+    0x80, 0x80, 0x01, 0x8f, 0x05, 0x01, 0x01, 0x02, 0x02, 0x06, 0x04, 0x03, 0x00, 0x00, 0x00, 0x04,
+    0x20, 0xf0, 0x08, 0x40, 0x01, 0x01, 0x00, 0x02, 0xf0, 0xf4, 0x02, 0x01, 0x07, 0x00, 0x00, 0x02,
+    0x60, 0xa0, 0x00, 0x88, 0xd2, 0x23, 0x24,
+];
+
 /// `decode_in_place` gives the same model as `decode`, and on any error leaves the model empty.
 #[test]
 fn decode_in_place_matches_decode_and_empties_on_error() {
@@ -363,4 +399,80 @@ fn decode_in_place_matches_decode_and_empties_on_error() {
     bad[bytes.len() / 2] ^= 1;
     assert_eq!(m.decode_in_place(&bad), Err(DecodeError::BadCrc));
     assert!(m.layers().is_empty() && m.heads().is_empty() && m.n_inputs() == 0);
+}
+
+/// Versions 1 and 2 of the same parts decode to the same model (shapes, scales, every value).
+#[test]
+fn v1_and_v2_hold_the_same_model() {
+    for numeric in [Numeric::F32, Numeric::Fixed] {
+        for vcl in [false, true] {
+            let m = OwnedModel::random(4, &[13, 7, 5], &[3, 1, 6], 1.5, vcl);
+            let v1 = m.with_parts(|p| {
+                let mut b = std::vec![0u8; encode::encoded_len_version(p, numeric, 1)];
+                encode::encode_version(p, numeric, 1, &mut b).unwrap();
+                b
+            });
+            let v2 = m.encode(numeric);
+            assert_eq!(u16::from_le_bytes([v1[4], v1[5]]), 1);
+            assert_eq!(u16::from_le_bytes([v2[4], v2[5]]), 2);
+            let (a, b) = (Model::decode(&v1).unwrap(), Model::decode(&v2).unwrap());
+            assert_eq!(a.layers(), b.layers());
+            assert_eq!(a.heads(), b.heads());
+            assert_eq!(a.fixed_params(), b.fixed_params());
+        }
+    }
+}
+
+/// In a version-2 file every weight and variance array starts at a multiple of 4 from the file start.
+#[test]
+fn v2_arrays_start_4_aligned() {
+    for (k, dims) in [
+        [3usize, 1, 1],
+        [5, 3, 2],
+        [7, 9, 4],
+        [33, 17, 3],
+        [2, 130, 1],
+    ]
+    .iter()
+    .enumerate()
+    {
+        for numeric in [Numeric::F32, Numeric::Fixed] {
+            let m = OwnedModel::random(k as u64, &dims[..2], &dims[2..], 1.0, k % 2 == 0);
+            let bytes = m.encode(numeric);
+            let d = Model::decode(&bytes).unwrap();
+            for l in d.layers().iter().chain(d.heads()) {
+                let (mu, var) = l.raw();
+                for a in core::iter::once(mu).chain(var) {
+                    let off = a.as_ptr() as usize - bytes.as_ptr() as usize;
+                    assert_eq!(off % 4, 0, "{dims:?} {numeric:?}");
+                }
+            }
+        }
+    }
+}
+
+/// A pad field that is non-zero, too long, or leaves its array misaligned is rejected (behind a valid CRC).
+#[test]
+fn bad_padding_is_rejected() {
+    assert!(Model::decode(&GOLDEN_V2).is_ok());
+    // Byte 28 is the first of the layer's three μ pad bytes.
+    let mut b = GOLDEN_V2.to_vec();
+    b[28] = 1;
+    fix_crc(&mut b);
+    assert_eq!(Model::decode(&b).unwrap_err(), DecodeError::BadPadding);
+    // Two pad bytes: the μ array moves to offset 31.
+    let mut b = GOLDEN_V2.to_vec();
+    b[27] = 2;
+    b.remove(28);
+    fix_crc(&mut b);
+    assert_eq!(Model::decode(&b).unwrap_err(), DecodeError::BadPadding);
+    // Seven pad bytes keep the array aligned but exceed the 0..=3 a pad field may hold.
+    let mut b = GOLDEN_V2.to_vec();
+    b[27] = 7;
+    for _ in 0..4 {
+        b.insert(28, 0);
+    }
+    fix_crc(&mut b);
+    assert_eq!(Model::decode(&b).unwrap_err(), DecodeError::BadPadding);
+    assert!(!std::format!("{}", DecodeError::BadPadding).is_empty());
 }
