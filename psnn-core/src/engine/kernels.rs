@@ -192,29 +192,33 @@ fn add_f32<const B: usize>(acc: &mut [f32; B], w: &[u8]) {
     }
 }
 
-/// The per-neuron half of a layer step: parameters, the layer's previous spikes, the new spike list and
-/// a local copy of the random stream (written back after the layer, so its state stays in registers).
+/// The per-neuron half of a layer step: parameters, the new spike list and a local copy of the random
+/// stream (written back after the layer, so its state stays in registers).
 /// A plain struct with an always-inlined method rather than a closure: at `opt-level = "s"` LLVM kept
 /// the closure out of line (a call, spills and parameter reloads per neuron).
 struct Neurons<'s, P> {
     p: P,
     mode: Mode,
-    prev: &'s [u8],
-    pi: usize,
     out: &'s mut [u8],
     n: usize,
     rng: Xoshiro128PlusPlus,
 }
 
-impl<P> Neurons<'_, P> {
-    /// Whether neuron `i` spiked at the previous step (`i` visited in ascending order).
-    #[inline(always)]
-    fn spiked_prev(&mut self, i: usize) -> bool {
-        let hit = self.prev.get(self.pi).is_some_and(|&s| usize::from(s) == i);
-        self.pi += usize::from(hit);
-        hit
+/// Zero the potential of every neuron that spiked at the previous step, so that the neuron loop needs
+/// no list of previous spikes: `membrane(0, false, τ, I) = τ·0 + I` is bit for bit `membrane(u, true,
+/// τ, I) = 0 + I` on both paths — f32: τ is finite and ≥ 0, so τ·0 is ±0, and ±0 + I = +0 + I because a
+/// current summed from +0 is never −0; Q16.16: τ·0 = 0 exactly. (Test:
+/// `engine::tests::zeroed_potential_is_the_reset`.) After the step every potential is the new one.
+#[inline(always)]
+fn zero_spiked<T: Default>(u: &mut [T], prev_spikes: &[u8]) {
+    for &s in prev_spikes {
+        if let Some(x) = u.get_mut(usize::from(s)) {
+            *x = T::default();
+        }
     }
+}
 
+impl<P> Neurons<'_, P> {
     #[inline(always)]
     fn push(&mut self, i: usize, o: bool) {
         if o {
@@ -256,10 +260,11 @@ fn var_sum_bound(var_max: f32, n: usize) -> f32 {
 }
 
 impl Neurons<'_, NeuronParams> {
-    /// Membrane, then the firing rule, for neuron `i` with its current and variance sum (`vs`, or on
-    /// demand from `lazy`).
+    /// Membrane, then the firing rule (`STOCH`: stochastic, else deterministic; a constant, so the
+    /// loop holds no mode test), for neuron `i` with its current and variance sum (`vs` under
+    /// `fast-math`, else on demand from `lazy`). The potential was zeroed if the neuron spiked.
     #[inline(always)]
-    fn fire_f32<A: F32Array, I: Iterator<Item = usize> + Clone, R>(
+    fn fire_f32<const STOCH: bool, A: F32Array, I: Iterator<Item = usize> + Clone, R>(
         &mut self,
         i: usize,
         u: &mut f32,
@@ -271,21 +276,22 @@ impl Neurons<'_, NeuronParams> {
         R: DecideRange,
     {
         let p = self.p;
-        let spiked_prev = self.spiked_prev(i);
-        *u = lif::membrane(*u, spiked_prev, p.tau, current);
-        let o = match self.mode {
-            Mode::Deterministic => lif::deterministic_spike(*u, p.v_th),
+        *u = lif::membrane(*u, false, p.tau, current);
+        let o = if !STOCH {
+            lif::deterministic_spike(*u, p.v_th)
+        } else {
             #[cfg(not(feature = "fast-math"))]
-            Mode::Stochastic => {
+            {
+                let _ = vs;
                 let r = self.rng.next_u32();
                 range.decide(*u, r).unwrap_or_else(|| {
-                    // `vs` is 0.0 when not summed (the accumulators start at zero).
-                    let vs = lazy.map_or(vs, |l| l.sum(i));
+                    // A point-estimate layer has no variance sum (0.0).
+                    let vs = lazy.map_or(0.0, |l| l.sum(i));
                     lif::stochastic_spike(*u, p.v_th, p.base_sigma, vs, p.sigma_floor, r)
                 })
             }
             #[cfg(feature = "fast-math")]
-            Mode::Stochastic => {
+            {
                 let _ = (lazy, range);
                 let sigma = lif::fast::escape_sigma(p.base_sigma, vs, p.sigma_floor);
                 let rho = lif::fast::firing_probability(*u, p.v_th, sigma);
@@ -354,32 +360,60 @@ fn step_f32<A: F32Array, I: Iterator<Item = usize> + Clone>(
     #[cfg(feature = "fast-math")]
     let (lazy, range): (Option<LazyVar<A, I>>, ()) = (None, ());
     let var = var.filter(|_| lazy.is_none());
+    let u = u.get_mut(..n_out).unwrap_or(&mut []);
+    zero_spiked(u, prev_spikes);
     let mut nn = Neurons {
         p: *p,
         mode,
-        prev: prev_spikes,
-        pi: 0,
         out: new_spikes,
         n: 0,
         rng: rng.clone(),
     };
-    let (blocks, tail) = u[..n_out].split_at_mut(n_out - n_out % BLOCK_F32);
+    match mode {
+        Mode::Stochastic => {
+            neurons_f32::<true, _, _, _>(&mut nn, mu, var, input, u, &range, lazy.as_ref())
+        }
+        Mode::Deterministic => {
+            neurons_f32::<false, _, _, _>(&mut nn, mu, None, input, u, &range, None)
+        }
+    }
+    *rng = nn.rng;
+    nn.n
+}
+
+/// The neuron loop of an f32 layer: block sums of [`BLOCK_F32`] neurons, then each neuron's membrane and
+/// spike in index order.
+#[inline(always)]
+fn neurons_f32<
+    const STOCH: bool,
+    A: F32Array,
+    I: Iterator<Item = usize> + Clone,
+    R: DecideRange,
+>(
+    nn: &mut Neurons<'_, NeuronParams>,
+    mu: A,
+    var: Option<A>,
+    input: I,
+    u: &mut [f32],
+    range: &R,
+    lazy: Option<&LazyVar<A, I>>,
+) {
+    let n_out = u.len();
+    let (blocks, tail) = u.split_at_mut(n_out - n_out % BLOCK_F32);
     let mut vs = [0.0f32; BLOCK_F32];
     for (b, ub) in blocks.chunks_exact_mut(BLOCK_F32).enumerate() {
         let i0 = b * BLOCK_F32;
         let cur = sum_block_f32(mu, var, n_out, i0, input.clone(), &mut vs);
         for (k, u) in ub.iter_mut().enumerate() {
-            nn.fire_f32(i0 + k, u, cur[k], vs[k], &range, lazy.as_ref());
+            nn.fire_f32::<STOCH, _, _, _>(i0 + k, u, cur[k], vs[k], range, lazy);
         }
     }
     let i0 = blocks.len();
     let mut vs = [0.0f32; 1];
     for (k, u) in tail.iter_mut().enumerate() {
         let cur = sum_block_f32(mu, var, n_out, i0 + k, input.clone(), &mut vs);
-        nn.fire_f32(i0 + k, u, cur[0], vs[0], &range, lazy.as_ref());
+        nn.fire_f32::<STOCH, _, _, _>(i0 + k, u, cur[0], vs[0], range, lazy);
     }
-    *rng = nn.rng;
-    nn.n
 }
 
 impl Potential for f32 {
@@ -569,9 +603,8 @@ impl Neurons<'_, FixedStep> {
         lazy: Option<&LazyCodes<'_, '_, I>>,
     ) {
         let c = self.p;
-        let spiked_prev = self.spiked_prev(i);
         let current = q::current_from_codes(code_sum, c.shift);
-        *u = q::membrane(*u, spiked_prev, c.p.tau, current);
+        *u = q::membrane(*u, false, c.p.tau, current);
         let o = match self.mode {
             Mode::Deterministic => q::deterministic_spike(*u, c.p.v_th),
             Mode::Stochastic => {
@@ -656,13 +689,13 @@ impl Potential for I16F16 {
                 far,
             },
             mode,
-            prev: prev_spikes,
-            pi: 0,
             out: new_spikes,
             n: 0,
             rng: rng.clone(),
         };
-        let (blocks, tail) = u[..n_out].split_at_mut(n_out - n_out % BLOCK_FIXED);
+        let u = u.get_mut(..n_out).unwrap_or(&mut []);
+        zero_spiked(u, prev_spikes);
+        let (blocks, tail) = u.split_at_mut(n_out - n_out % BLOCK_FIXED);
         for (b, ub) in blocks.chunks_exact_mut(BLOCK_FIXED).enumerate() {
             let i0 = b * BLOCK_FIXED;
             let (acc, _) = sum_block_fixed::<BLOCK_FIXED, _>(layer, None, i0, input.clone());

@@ -577,3 +577,34 @@ fn word_and_byte_paths_and_format_versions_agree() {
         }
     }
 }
+
+/// The engine zeroes a spiking neuron's potential instead of passing the spike to the membrane
+/// (`kernels::zero_spiked`): `membrane(0, false, τ, I)` must be `membrane(u, true, τ, I)` bit for bit for
+/// every valid τ (finite, ≥ 0, including −0) and every current a sum from +0 can give (never −0).
+#[test]
+fn zeroed_potential_is_the_reset() {
+    use crate::lif;
+    let mut rng = Xoshiro128PlusPlus::seed_from_u64(3);
+    let mut taus = std::vec![0.0f32, -0.0, 0.5, 1.0, 3.0, f32::MAX, f32::MIN_POSITIVE, 1e-45];
+    let mut currents = std::vec![0.0f32, 1e-45, -1e-45, 1.0, -2.5, f32::MAX, f32::MIN, f32::INFINITY];
+    currents.extend([f32::NEG_INFINITY, f32::NAN]);
+    for _ in 0..2000 {
+        taus.push(f32::from_bits(rng.next_u32() & 0x7FFF_FFFF).min(f32::MAX));
+        currents.push(f32::from_bits(rng.next_u32()));
+    }
+    for &tau in taus.iter().filter(|t| t.is_finite()) {
+        for &i in currents.iter().filter(|c| c.to_bits() != 0x8000_0000) {
+            let want = lif::membrane(123.0, true, tau, i);
+            let got = lif::membrane(0.0, false, tau, i);
+            assert_eq!(got.to_bits(), want.to_bits(), "tau {tau:e} I {i:e}");
+        }
+    }
+    // Q16.16 for every τ of either product route.
+    for t in [0i32, 1, 1 << 15, 1 << 16, (1 << 16) + 1, i32::MAX] {
+        for c in [0i32, 1, -1, 12_345, i32::MAX, i32::MIN] {
+            let (tau, cur) = (I16F16::from_bits(t), I16F16::from_bits(c));
+            let want = lif::fixed::membrane(I16F16::from_bits(777_777), true, tau, cur);
+            assert_eq!(lif::fixed::membrane(I16F16::ZERO, false, tau, cur), want);
+        }
+    }
+}
