@@ -116,7 +116,18 @@ impl F32Array for &[f32] {
                     a[6] += w[6];
                     a[7] += w[7];
                 }
-                _ => acc.iter_mut().zip(w).for_each(|(a, w)| *a += *w),
+                _ => match (
+                    <&mut [f32; 4]>::try_from(&mut acc[..]),
+                    <&[f32; 4]>::try_from(w),
+                ) {
+                    (Ok(a), Ok(w)) => {
+                        a[0] += w[0];
+                        a[1] += w[1];
+                        a[2] += w[2];
+                        a[3] += w[3];
+                    }
+                    _ => acc.iter_mut().zip(w).for_each(|(a, w)| *a += *w),
+                },
             }
         }
     }
@@ -408,7 +419,17 @@ fn neurons_f32<
             nn.fire_f32::<STOCH, _, _, _>(i0 + k, u, cur[k], vs[k], range, lazy);
         }
     }
+    // A head's last neurons (20 = 2·8 + 4, 36 = 4·8 + 4 classes): a block of 4, then one by one.
     let i0 = blocks.len();
+    let (quad, tail) = tail.split_at_mut(tail.len() - tail.len() % 4);
+    let mut vs = [0.0f32; 4];
+    if let Ok(quad) = <&mut [f32; 4]>::try_from(quad) {
+        let cur = sum_block_f32(mu, var, n_out, i0, input.clone(), &mut vs);
+        for (k, u) in quad.iter_mut().enumerate() {
+            nn.fire_f32::<STOCH, _, _, _>(i0 + k, u, cur[k], vs[k], range, lazy);
+        }
+    }
+    let i0 = n_out - tail.len();
     let mut vs = [0.0f32; 1];
     for (k, u) in tail.iter_mut().enumerate() {
         let cur = sum_block_f32(mu, var, n_out, i0 + k, input.clone(), &mut vs);

@@ -585,8 +585,26 @@ fn word_and_byte_paths_and_format_versions_agree() {
 fn zeroed_potential_is_the_reset() {
     use crate::lif;
     let mut rng = Xoshiro128PlusPlus::seed_from_u64(3);
-    let mut taus = std::vec![0.0f32, -0.0, 0.5, 1.0, 3.0, f32::MAX, f32::MIN_POSITIVE, 1e-45];
-    let mut currents = std::vec![0.0f32, 1e-45, -1e-45, 1.0, -2.5, f32::MAX, f32::MIN, f32::INFINITY];
+    let mut taus = std::vec![
+        0.0f32,
+        -0.0,
+        0.5,
+        1.0,
+        3.0,
+        f32::MAX,
+        f32::MIN_POSITIVE,
+        1e-45
+    ];
+    let mut currents = std::vec![
+        0.0f32,
+        1e-45,
+        -1e-45,
+        1.0,
+        -2.5,
+        f32::MAX,
+        f32::MIN,
+        f32::INFINITY
+    ];
     currents.extend([f32::NEG_INFINITY, f32::NAN]);
     for _ in 0..2000 {
         taus.push(f32::from_bits(rng.next_u32() & 0x7FFF_FFFF).min(f32::MAX));
