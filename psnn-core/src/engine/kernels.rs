@@ -74,7 +74,7 @@ fn word(c: &[u8]) -> f32 {
 }
 
 /// Neurons per block on the f32 path (16 accumulators: 8 currents, 8 variance sums in FPU registers).
-const BLOCK_F32: usize = 8;
+const BLOCK_F32: usize = 16;
 /// Neurons per block on the fixed path (codes and σ² codes are summed in separate passes).
 const BLOCK_FIXED: usize = 8;
 
@@ -102,35 +102,27 @@ impl F32Array for &[f32] {
     fn add_block<const B: usize>(self, off: usize, acc: &mut [f32; B]) {
         // `get(off..)` then `get(..B)`: no overflow check on `off + B`.
         if let Some(w) = self.get(off..).and_then(|r| r.get(..B)) {
-            match (
-                <&mut [f32; 8]>::try_from(&mut acc[..]),
-                <&[f32; 8]>::try_from(w),
-            ) {
-                (Ok(a), Ok(w)) => {
-                    a[0] += w[0];
-                    a[1] += w[1];
-                    a[2] += w[2];
-                    a[3] += w[3];
-                    a[4] += w[4];
-                    a[5] += w[5];
-                    a[6] += w[6];
-                    a[7] += w[7];
-                }
-                _ => match (
-                    <&mut [f32; 4]>::try_from(&mut acc[..]),
-                    <&[f32; 4]>::try_from(w),
-                ) {
-                    (Ok(a), Ok(w)) => {
-                        a[0] += w[0];
-                        a[1] += w[1];
-                        a[2] += w[2];
-                        a[3] += w[3];
-                    }
-                    _ => acc.iter_mut().zip(w).for_each(|(a, w)| *a += *w),
-                },
-            }
+            add_words(&mut acc[..], w);
         }
     }
+}
+
+/// `acc[k] += w[k]` for every k, in registers: written out for blocks of 16, 8 and 4 neurons since
+/// `opt-level = "s"` does not unroll.
+#[inline(always)]
+fn add_words(acc: &mut [f32], w: &[f32]) {
+    macro_rules! add {
+        ($n:literal: $($k:literal)*) => {
+            if let (Ok(a), Ok(w)) = (<&mut [f32; $n]>::try_from(&mut *acc), <&[f32; $n]>::try_from(w)) {
+                $(a[$k] += w[$k];)*
+                return;
+            }
+        };
+    }
+    add!(16: 0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15);
+    add!(8: 0 1 2 3 4 5 6 7);
+    add!(4: 0 1 2 3);
+    acc.iter_mut().zip(w).for_each(|(a, w)| *a += *w);
 }
 
 impl F32Array for LeBytes<'_> {
@@ -392,8 +384,8 @@ fn step_f32<A: F32Array, I: Iterator<Item = usize> + Clone>(
     nn.n
 }
 
-/// The neuron loop of an f32 layer: block sums of [`BLOCK_F32`] neurons, then each neuron's membrane and
-/// spike in index order.
+/// The neuron loop of an f32 layer: block sums of [`BLOCK_F32`] neurons (then blocks of 8 and 4 and
+/// single neurons for the rest), then each neuron's membrane and spike in index order.
 #[inline(always)]
 fn neurons_f32<
     const STOCH: bool,
@@ -410,30 +402,66 @@ fn neurons_f32<
     lazy: Option<&LazyVar<A, I>>,
 ) {
     let n_out = u.len();
-    let (blocks, tail) = u.split_at_mut(n_out - n_out % BLOCK_F32);
-    let mut vs = [0.0f32; BLOCK_F32];
-    for (b, ub) in blocks.chunks_exact_mut(BLOCK_F32).enumerate() {
-        let i0 = b * BLOCK_F32;
-        let cur = sum_block_f32(mu, var, n_out, i0, input.clone(), &mut vs);
-        for (k, u) in ub.iter_mut().enumerate() {
-            nn.fire_f32::<STOCH, _, _, _>(i0 + k, u, cur[k], vs[k], range, lazy);
+    let mut blocks = u.chunks_exact_mut(BLOCK_F32);
+    for (b, ub) in blocks.by_ref().enumerate() {
+        if let Ok(ub) = <&mut [f32; BLOCK_F32]>::try_from(ub) {
+            let i0 = b * BLOCK_F32;
+            fire_block::<STOCH, BLOCK_F32, _, _, _>(
+                nn,
+                mu,
+                var,
+                n_out,
+                i0,
+                input.clone(),
+                ub,
+                range,
+                lazy,
+            );
         }
     }
-    // A head's last neurons (20 = 2·8 + 4, 36 = 4·8 + 4 classes): a block of 4, then one by one.
-    let i0 = blocks.len();
-    let (quad, tail) = tail.split_at_mut(tail.len() - tail.len() % 4);
-    let mut vs = [0.0f32; 4];
-    if let Ok(quad) = <&mut [f32; 4]>::try_from(quad) {
-        let cur = sum_block_f32(mu, var, n_out, i0, input.clone(), &mut vs);
-        for (k, u) in quad.iter_mut().enumerate() {
-            nn.fire_f32::<STOCH, _, _, _>(i0 + k, u, cur[k], vs[k], range, lazy);
-        }
+    // The rest (< 16: a head's 20 = 16 + 4, 36 = 2·16 + 4 classes): a block of 8, of 4, then singles.
+    let rest = blocks.into_remainder();
+    let mut i0 = n_out - rest.len();
+    let (b8, rest) = rest.split_at_mut(rest.len() & 8);
+    if let Ok(ub) = <&mut [f32; 8]>::try_from(b8) {
+        fire_block::<STOCH, 8, _, _, _>(nn, mu, var, n_out, i0, input.clone(), ub, range, lazy);
+        i0 += 8;
     }
-    let i0 = n_out - tail.len();
-    let mut vs = [0.0f32; 1];
-    for (k, u) in tail.iter_mut().enumerate() {
-        let cur = sum_block_f32(mu, var, n_out, i0 + k, input.clone(), &mut vs);
-        nn.fire_f32::<STOCH, _, _, _>(i0 + k, u, cur[0], vs[0], range, lazy);
+    let (b4, rest) = rest.split_at_mut(rest.len() & 4);
+    if let Ok(ub) = <&mut [f32; 4]>::try_from(b4) {
+        fire_block::<STOCH, 4, _, _, _>(nn, mu, var, n_out, i0, input.clone(), ub, range, lazy);
+        i0 += 4;
+    }
+    for (k, u) in rest.iter_mut().enumerate() {
+        let ub: &mut [f32; 1] = core::array::from_mut(u);
+        fire_block::<STOCH, 1, _, _, _>(nn, mu, var, n_out, i0 + k, input.clone(), ub, range, lazy);
+    }
+}
+
+/// The sums of `B` neurons from `i0`, then their membranes and spikes.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn fire_block<
+    const STOCH: bool,
+    const B: usize,
+    A: F32Array,
+    I: Iterator<Item = usize> + Clone,
+    R: DecideRange,
+>(
+    nn: &mut Neurons<'_, NeuronParams>,
+    mu: A,
+    var: Option<A>,
+    n_out: usize,
+    i0: usize,
+    input: I,
+    u: &mut [f32; B],
+    range: &R,
+    lazy: Option<&LazyVar<A, I>>,
+) {
+    let mut vs = [0.0f32; B];
+    let cur = sum_block_f32(mu, var, n_out, i0, input, &mut vs);
+    for (k, u) in u.iter_mut().enumerate() {
+        nn.fire_f32::<STOCH, _, _, _>(i0 + k, u, cur[k], vs[k], range, lazy);
     }
 }
 
