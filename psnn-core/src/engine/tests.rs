@@ -557,7 +557,8 @@ fn word_and_byte_paths_and_format_versions_agree() {
             let model = Model::decode(placed).unwrap();
             if version == 2 {
                 for l in model.layers().iter().chain(model.heads()) {
-                    let aligned = offset % 4 == 0;
+                    // Words only where they are the file's little-endian values.
+                    let aligned = offset % 4 == 0 && cfg!(target_endian = "little");
                     assert_eq!(l.mu_words().is_some(), aligned, "v2 at +{offset}");
                     // Without variances there is nothing to align (`Some(None)`).
                     assert_eq!(l.var_words().is_some(), aligned || !vcl, "v2 at +{offset}");
