@@ -529,13 +529,13 @@ fn full_trace(model: &Model<'_>, window: &[Vec<u16>]) -> Vec<Vec<u32>> {
 
 /// Format versions 1 and 2 and the two f32 array paths (aligned words, bytes at any alignment) run the
 /// same network: bit-identical potentials, spikes and random streams, equal to the contract.
-#[cfg(not(feature = "fast-math"))]
 #[test]
 fn word_and_byte_paths_and_format_versions_agree() {
     use crate::model::encode::{encode_version, encoded_len_version};
     for vcl in [false, true] {
         let m = OwnedModel::random(11, &[40, 24, 16], &[5, 3], 3.0, vcl);
         let window = random_window(5, 40, 30, 0.2);
+        #[cfg(not(feature = "fast-math"))]
         let contract = contract_forward(&m, 1, &window, 99);
         let mut want: Option<Vec<Vec<u32>>> = None;
         for (version, offset) in [
@@ -558,7 +558,7 @@ fn word_and_byte_paths_and_format_versions_agree() {
             if version == 2 {
                 for l in model.layers().iter().chain(model.heads()) {
                     // Words only where they are the file's little-endian values.
-                    let aligned = offset % 4 == 0 && cfg!(target_endian = "little");
+                    let aligned = offset.is_multiple_of(4) && cfg!(target_endian = "little");
                     assert_eq!(l.mu_words().is_some(), aligned, "v2 at +{offset}");
                     // Without variances there is nothing to align (`Some(None)`).
                     assert_eq!(l.var_words().is_some(), aligned || !vcl, "v2 at +{offset}");
@@ -567,6 +567,7 @@ fn word_and_byte_paths_and_format_versions_agree() {
             }
             let trace = full_trace(&model, &window);
             // The stochastic potentials are the contract's.
+            #[cfg(not(feature = "fast-math"))]
             for (t, step) in contract.iter().enumerate() {
                 let u: Vec<u32> = step[0].iter().map(|x| x.to_bits()).collect();
                 assert_eq!(trace[t][..u.len()], u[..], "v{version} +{offset} t={t}");

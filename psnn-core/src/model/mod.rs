@@ -198,7 +198,7 @@ impl<'a> PaddedWire<'a> {
     fn data(&self, file: &[u8]) -> Result<&'a [u8], DecodeError> {
         // Offsets inside `file` by address difference (the body is borrowed from it); no unsafe.
         let offset = (self.data.as_ptr() as usize).wrapping_sub(file.as_ptr() as usize);
-        if self.pad.len() > 3 || self.pad.iter().any(|&b| b != 0) || offset % 4 != 0 {
+        if self.pad.len() > 3 || self.pad.iter().any(|&b| b != 0) || !offset.is_multiple_of(4) {
             return Err(DecodeError::BadPadding);
         }
         Ok(self.data)
