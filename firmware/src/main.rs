@@ -26,10 +26,8 @@ type Net<'m> = Engine<'m, Pot, 2, 128, 36>;
 #[repr(C, align(4))]
 struct Aligned<T: ?Sized>(T);
 
-static MODEL_ALIGNED: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
-    env!("OUT_DIR"),
-    "/model.psnn"
-)));
+static MODEL_ALIGNED: &Aligned<[u8]> =
+    &Aligned(*include_bytes!(concat!(env!("OUT_DIR"), "/model.psnn")));
 static MODEL: &[u8] = &MODEL_ALIGNED.0;
 static VECTORS: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/samples.bin"));
 
