@@ -268,11 +268,14 @@ proptest! {
         let _ = Model::decode(&bytes);
         let mut b = bytes.clone();
         if b.len() >= 12 {
-            b[..4].copy_from_slice(b"PSNN");
-            b[4] = 1;
-            b[5] = 0;
-            fix_crc(&mut b);
-            let _ = Model::decode(&b);
+            // Behind a valid header and CRC, in both format versions (v2 adds the pad fields).
+            for version in [1, 2] {
+                b[..4].copy_from_slice(b"PSNN");
+                b[4] = version;
+                b[5] = 0;
+                fix_crc(&mut b);
+                let _ = Model::decode(&b);
+            }
         }
     }
 
