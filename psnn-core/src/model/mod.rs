@@ -83,7 +83,7 @@ pub enum DecodeError {
     Truncated,
     /// The first four bytes are not `"PSNN"`: not a model file.
     BadMagic,
-    /// Written by a newer format version than this decoder knows.
+    /// Format version 0 or newer than this decoder knows.
     UnsupportedVersion(u16),
     /// The CRC-32 does not match: the bytes are corrupted.
     BadCrc,
@@ -117,7 +117,7 @@ impl core::fmt::Display for DecodeError {
             DecodeError::UnsupportedVersion(v) => {
                 write!(
                     f,
-                    "model format version {v} is newer than supported {FORMAT_VERSION}"
+                    "model format version {v} is not supported (this build reads 1..={FORMAT_VERSION})"
                 )
             }
             DecodeError::BadCrc => f.write_str("model CRC-32 mismatch (corrupted bytes)"),
