@@ -109,7 +109,7 @@ impl<P> Neurons<'_, P> {
 }
 
 /// Sum the `B` weight codes (and σ² codes through `lut`) starting at neuron `i0` over the active rows.
-/// Not inlined, for the same reason as [`sum_block_f32`].
+/// Not inlined, for the same reason as the f32 block sums (`float::sum_block_f32`).
 #[inline(never)]
 fn sum_block_fixed<const B: usize, I: Iterator<Item = usize> + Clone>(
     layer: &LayerView<'_>,
