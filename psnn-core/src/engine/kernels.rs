@@ -1,11 +1,13 @@
 //! One layer timestep on each numeric path, in the CORE CONTRACT's operation order.
 //!
-//! Blocked neuron-major (event-driven): for a block of B = 8 consecutive neurons, the B accumulators stay
-//! in registers while the active inputs j are visited in ascending order, adding the B contiguous
-//! weights `μ[j·n_out + i0 .. + B]` of row j (one bounds check per row and block) — per neuron exactly
-//! the contract's sequence `I = ((0 + μ_j1) + μ_j2) + …`. Then per neuron σ, membrane, ρ and the spike,
-//! in index order (so the random draws keep their order). No accumulator vector in RAM; a step costs
-//! `O(n_out·(1 + active))`. A point-estimate layer's σ (σ⁻¹ in fixed point) is computed once per step.
+//! Blocked neuron-major (event-driven): for a block of B consecutive neurons (f32: 16, then 8, 4, 1 for
+//! the rest; fixed: 8, then 1), the B accumulators stay in registers while the active inputs j are
+//! visited in ascending order, adding the B contiguous weights `μ[j·n_out + i0 .. + B]` of row j (one
+//! bounds check per row and block) — per neuron exactly the contract's sequence `I = ((0 + μ_j1) + μ_j2)
+//! + …`. Then per neuron σ, membrane, ρ and the spike, in index order (so the random draws keep their
+//! order). No accumulator vector in RAM; a step costs `O(n_out·(1 + active))`. A point-estimate layer's
+//! σ (σ⁻¹ in fixed point) is computed once per step. The previous step's spikes reset their neurons by
+//! zeroing the stored potential before the step ([`zero_spiked`]), not by a test per neuron.
 //!
 //! Stochastic mode decides most spikes without ρ (`lif::SigmaRange`, `lif::fixed::FarBelow`: exact, the
 //! same spike the contract's composition gives), so a VCL neuron's variance sum — needed only when the
@@ -13,11 +15,14 @@
 //! for every neuron in the block sums.
 
 use super::Mode;
-use crate::lif::{self, fixed as q};
+use crate::lif::fixed as q;
 use crate::model::{FixedParams, LayerView, Model, Numeric};
-use crate::params::NeuronParams;
 use crate::rng::{Rng, Xoshiro128PlusPlus};
 use fixed::types::{I16F16, U8F24};
+
+/// The f32 path: block sums of aligned words or little-endian bytes, the firing rules, `impl Potential
+/// for f32`.
+mod float;
 
 mod sealed {
     pub trait Sealed {}
@@ -65,104 +70,36 @@ fn push_spike(new_spikes: &mut [u8], n: &mut usize, i: usize) {
     }
 }
 
-#[inline(always)]
-fn word(c: &[u8]) -> f32 {
-    match c {
-        [a, b, c, d] => f32::from_le_bytes([*a, *b, *c, *d]),
-        _ => 0.0,
-    }
-}
-
-/// Neurons per block on the f32 path (16 accumulators: 8 currents, 8 variance sums in FPU registers).
-const BLOCK_F32: usize = 8;
 /// Neurons per block on the fixed path (codes and σ² codes are summed in separate passes).
 const BLOCK_FIXED: usize = 8;
 
-/// Sum the `B` weights (and variances) starting at neuron `i0` over the active rows, f32.
-/// The per-row adds are written out ([`add_f32`]) so that they unroll even at `opt-level = "s"` and the
-/// accumulators stay in registers. Not inlined: inside the neuron loop the 16 accumulators competed with
-/// the inlined neuron's constants for the FPU registers and spilled on every row; a call per block of 8
-/// neurons is cheaper.
-#[inline(never)]
-fn sum_block_f32<const B: usize, I: Iterator<Item = usize>>(
-    mu: &[u8],
-    var: Option<&[u8]>,
-    n_out: usize,
-    i0: usize,
-    input: I,
-    vs: &mut [f32; B],
-) -> [f32; B] {
-    // The variance sums are written only when summed here (the caller's `vs` stays zero otherwise),
-    // so the common call returns just the 8 currents in registers.
-    let mut cur = [0.0f32; B];
-    match var {
-        Some(var) => {
-            let mut acc = [0.0f32; B];
-            for j in input {
-                let off = 4 * (j * n_out + i0);
-                if let (Some(w), Some(v)) = (mu.get(off..off + 4 * B), var.get(off..off + 4 * B)) {
-                    add_f32(&mut cur, w);
-                    add_f32(&mut acc, v);
-                }
-            }
-            *vs = acc;
-        }
-        None => {
-            // Row start by one multiply-add; `get(off..)` then `get(..4B)` needs no overflow check.
-            let (stride, base) = (4 * n_out, 4 * i0);
-            for j in input {
-                if let Some(w) = mu.get(j * stride + base..).and_then(|r| r.get(..4 * B)) {
-                    add_f32(&mut cur, w);
-                }
-            }
-        }
-    }
-    cur
-}
-
-/// `acc[k] += f32(w[4k..4k + 4])` for k in `0..B` (B = 8 or 1), unrolled by hand.
-#[inline(always)]
-fn add_f32<const B: usize>(acc: &mut [f32; B], w: &[u8]) {
-    let f = |k: usize| w.get(4 * k..4 * k + 4).map_or(0.0, word);
-    if let (Ok(a), true) = (<&mut [f32; 8]>::try_from(&mut acc[..]), w.len() >= 32) {
-        a[0] += f(0);
-        a[1] += f(1);
-        a[2] += f(2);
-        a[3] += f(3);
-        a[4] += f(4);
-        a[5] += f(5);
-        a[6] += f(6);
-        a[7] += f(7);
-    } else {
-        for (k, a) in acc.iter_mut().enumerate() {
-            *a += f(k);
-        }
-    }
-}
-
-/// The per-neuron half of a layer step: parameters, the layer's previous spikes, the new spike list and
-/// a local copy of the random stream (written back after the layer, so its state stays in registers).
+/// The per-neuron half of a layer step: parameters, the new spike list and a local copy of the random
+/// stream (written back after the layer, so its state stays in registers).
 /// A plain struct with an always-inlined method rather than a closure: at `opt-level = "s"` LLVM kept
 /// the closure out of line (a call, spills and parameter reloads per neuron).
 struct Neurons<'s, P> {
     p: P,
     mode: Mode,
-    prev: &'s [u8],
-    pi: usize,
     out: &'s mut [u8],
     n: usize,
     rng: Xoshiro128PlusPlus,
 }
 
-impl<P> Neurons<'_, P> {
-    /// Whether neuron `i` spiked at the previous step (`i` visited in ascending order).
-    #[inline(always)]
-    fn spiked_prev(&mut self, i: usize) -> bool {
-        let hit = self.prev.get(self.pi).is_some_and(|&s| usize::from(s) == i);
-        self.pi += usize::from(hit);
-        hit
+/// Zero the potential of every neuron that spiked at the previous step, so that the neuron loop needs
+/// no list of previous spikes: `membrane(0, false, τ, I) = τ·0 + I` is bit for bit `membrane(u, true,
+/// τ, I) = 0 + I` on both paths — f32: τ is finite and ≥ 0, so τ·0 is ±0, and ±0 + I = +0 + I because a
+/// current summed from +0 is never −0; Q16.16: τ·0 = 0 exactly. (Test:
+/// `engine::tests::zeroed_potential_is_the_reset`.) After the step every potential is the new one.
+#[inline(always)]
+fn zero_spiked<T: Default>(u: &mut [T], prev_spikes: &[u8]) {
+    for &s in prev_spikes {
+        if let Some(x) = u.get_mut(usize::from(s)) {
+            *x = T::default();
+        }
     }
+}
 
+impl<P> Neurons<'_, P> {
     #[inline(always)]
     fn push(&mut self, i: usize, o: bool) {
         if o {
@@ -171,200 +108,8 @@ impl<P> Neurons<'_, P> {
     }
 }
 
-/// A layer's variances, for summing one neuron's on demand.
-#[cfg_attr(feature = "fast-math", allow(dead_code))]
-struct LazyVar<'v, I> {
-    var: &'v [u8],
-    n_out: usize,
-    input: I,
-}
-
-#[cfg_attr(feature = "fast-math", allow(dead_code))]
-impl<I: Iterator<Item = usize> + Clone> LazyVar<'_, I> {
-    /// Neuron `i`'s variance sum: the same additions in the same order as the block sums.
-    #[inline(never)]
-    fn sum(&self, i: usize) -> f32 {
-        let mut vs = 0.0f32;
-        for j in self.input.clone() {
-            let off = 4 * (j * self.n_out + i);
-            vs += self.var.get(off..off + 4).map_or(0.0, word);
-        }
-        vs
-    }
-}
-
-/// An upper bound on an f32 sum of `n` variances each `≤ var_max`: the rounded sum is at most
-/// `n·var_max·(1 + 2⁻²⁴)ⁿ ≤ 1.004·n·var_max` for `n ≤ 2¹⁶`; the bound adds 1/64 (and is +∞ beyond 2¹⁶).
-#[cfg_attr(feature = "fast-math", allow(dead_code))]
-#[inline(always)]
-fn var_sum_bound(var_max: f32, n: usize) -> f32 {
-    if n > 1 << 16 {
-        return f32::INFINITY;
-    }
-    (n as f32 * var_max) * (1.0 + 1.0 / 64.0)
-}
-
-impl Neurons<'_, NeuronParams> {
-    /// Membrane, then the firing rule, for neuron `i` with its current and variance sum (`vs`, or on
-    /// demand from `lazy`).
-    #[inline(always)]
-    fn fire_f32<I: Iterator<Item = usize> + Clone, R>(
-        &mut self,
-        i: usize,
-        u: &mut f32,
-        current: f32,
-        vs: f32,
-        range: &R,
-        lazy: Option<&LazyVar<'_, I>>,
-    ) where
-        R: DecideRange,
-    {
-        let p = self.p;
-        let spiked_prev = self.spiked_prev(i);
-        *u = lif::membrane(*u, spiked_prev, p.tau, current);
-        let o = match self.mode {
-            Mode::Deterministic => lif::deterministic_spike(*u, p.v_th),
-            #[cfg(not(feature = "fast-math"))]
-            Mode::Stochastic => {
-                let r = self.rng.next_u32();
-                range.decide(*u, r).unwrap_or_else(|| {
-                    // `vs` is 0.0 when not summed (the accumulators start at zero).
-                    let vs = lazy.map_or(vs, |l| l.sum(i));
-                    lif::stochastic_spike(*u, p.v_th, p.base_sigma, vs, p.sigma_floor, r)
-                })
-            }
-            #[cfg(feature = "fast-math")]
-            Mode::Stochastic => {
-                let _ = (lazy, range);
-                let sigma = lif::fast::escape_sigma(p.base_sigma, vs, p.sigma_floor);
-                let rho = lif::fast::firing_probability(*u, p.v_th, sigma);
-                lif::bernoulli_spike(rho, self.rng.next_u32())
-            }
-        };
-        self.push(i, o);
-    }
-}
-
-/// [`lif::SigmaRange`] where it is used; `()` under `fast-math` (which keeps micromath's ρ everywhere).
-trait DecideRange {
-    #[allow(dead_code)]
-    fn decide(&self, u: f32, r: u32) -> Option<bool>;
-}
-
-impl DecideRange for lif::SigmaRange {
-    #[inline(always)]
-    fn decide(&self, u: f32, r: u32) -> Option<bool> {
-        lif::SigmaRange::decide(self, u, r)
-    }
-}
-
-impl DecideRange for () {
-    #[inline(always)]
-    fn decide(&self, _: f32, _: u32) -> Option<bool> {
-        None
-    }
-}
-
-impl Potential for f32 {
-    const NUMERIC: Numeric = Numeric::F32;
-    type Params = NeuronParams;
-    const ZERO_PARAMS: NeuronParams = NeuronParams {
-        tau: 0.0,
-        v_th: 0.0,
-        lambda: 0.0,
-        base_sigma: 0.0,
-        sigma_floor: 0.0,
-    };
-
-    fn params(model: &Model<'_>) -> NeuronParams {
-        model.params()
-    }
-
-    fn layer_step<I: Iterator<Item = usize> + Clone>(
-        p: &NeuronParams,
-        layer: &LayerView<'_>,
-        input: I,
-        u: &mut [f32],
-        prev_spikes: &[u8],
-        new_spikes: &mut [u8],
-        mode: Mode,
-        rng: &mut Xoshiro128PlusPlus,
-    ) -> usize {
-        let n_out = layer.n_out().min(u.len());
-        // σ only matters for the stochastic rule: deterministic mode skips the variance sum.
-        let need_var = layer.has_variance() && mode == Mode::Stochastic;
-        let (mu, var) = layer.raw();
-        let var = var.filter(|_| need_var);
-        // A stochastic VCL layer sums a neuron's variances only when the draw is not decided for every
-        // variance sum up to the layer's bound (`lif::SigmaRange`): most never are.
-        #[cfg(not(feature = "fast-math"))]
-        let lazy = var.map(|var| LazyVar {
-            var,
-            n_out,
-            input: input.clone(),
-        });
-        #[cfg(not(feature = "fast-math"))]
-        let range = lif::SigmaRange::new(
-            p.v_th,
-            p.base_sigma,
-            var.map_or(0.0, |_| {
-                var_sum_bound(layer.var_max_f32(), input.clone().count())
-            }),
-            p.sigma_floor,
-        );
-        #[cfg(feature = "fast-math")]
-        let (lazy, range): (Option<LazyVar<'_, I>>, ()) = (None, ());
-        let var = var.filter(|_| lazy.is_none());
-        let mut nn = Neurons {
-            p: *p,
-            mode,
-            prev: prev_spikes,
-            pi: 0,
-            out: new_spikes,
-            n: 0,
-            rng: rng.clone(),
-        };
-        let (blocks, tail) = u[..n_out].split_at_mut(n_out - n_out % BLOCK_F32);
-        let mut vs = [0.0f32; BLOCK_F32];
-        for (b, ub) in blocks.chunks_exact_mut(BLOCK_F32).enumerate() {
-            let i0 = b * BLOCK_F32;
-            let cur = sum_block_f32(mu, var, n_out, i0, input.clone(), &mut vs);
-            for (k, u) in ub.iter_mut().enumerate() {
-                nn.fire_f32(i0 + k, u, cur[k], vs[k], &range, lazy.as_ref());
-            }
-        }
-        let i0 = blocks.len();
-        let mut vs = [0.0f32; 1];
-        for (k, u) in tail.iter_mut().enumerate() {
-            let cur = sum_block_f32(mu, var, n_out, i0 + k, input.clone(), &mut vs);
-            nn.fire_f32(i0 + k, u, cur[0], vs[0], &range, lazy.as_ref());
-        }
-        *rng = nn.rng;
-        nn.n
-    }
-
-    fn logit(p: &NeuronParams, count: u16) -> f32 {
-        p.lambda * f32::from(count)
-    }
-
-    fn softmax(p: &NeuronParams, counts: &[u16], out: &mut [f32]) {
-        let m = counts
-            .iter()
-            .map(|&c| Self::logit(p, c))
-            .fold(f32::NEG_INFINITY, f32::max);
-        let mut sum = 0.0f32;
-        for (o, &c) in out.iter_mut().zip(counts) {
-            *o = lif::f32math::exp(Self::logit(p, c) - m);
-            sum += *o;
-        }
-        for o in out.iter_mut().take(counts.len()) {
-            *o /= sum;
-        }
-    }
-}
-
 /// Sum the `B` weight codes (and σ² codes through `lut`) starting at neuron `i0` over the active rows.
-/// Not inlined, for the same reason as [`sum_block_f32`].
+/// Not inlined, for the same reason as the f32 block sums (`float::sum_block_f32`).
 #[inline(never)]
 fn sum_block_fixed<const B: usize, I: Iterator<Item = usize> + Clone>(
     layer: &LayerView<'_>,
@@ -472,9 +217,8 @@ impl Neurons<'_, FixedStep> {
         lazy: Option<&LazyCodes<'_, '_, I>>,
     ) {
         let c = self.p;
-        let spiked_prev = self.spiked_prev(i);
         let current = q::current_from_codes(code_sum, c.shift);
-        *u = q::membrane(*u, spiked_prev, c.p.tau, current);
+        *u = q::membrane(*u, false, c.p.tau, current);
         let o = match self.mode {
             Mode::Deterministic => q::deterministic_spike(*u, c.p.v_th),
             Mode::Stochastic => {
@@ -559,13 +303,13 @@ impl Potential for I16F16 {
                 far,
             },
             mode,
-            prev: prev_spikes,
-            pi: 0,
             out: new_spikes,
             n: 0,
             rng: rng.clone(),
         };
-        let (blocks, tail) = u[..n_out].split_at_mut(n_out - n_out % BLOCK_FIXED);
+        let u = u.get_mut(..n_out).unwrap_or(&mut []);
+        zero_spiked(u, prev_spikes);
+        let (blocks, tail) = u.split_at_mut(n_out - n_out % BLOCK_FIXED);
         for (b, ub) in blocks.chunks_exact_mut(BLOCK_FIXED).enumerate() {
             let i0 = b * BLOCK_FIXED;
             let (acc, _) = sum_block_fixed::<BLOCK_FIXED, _>(layer, None, i0, input.clone());
