@@ -53,7 +53,9 @@ pub struct PsnnConfig {
     pub init_logvar: f32,
     /// Variance of the task-1 prior and of every new head's prior (Alg. 1 line 1: N(0, 1)).
     pub prior_var: f32,
-    /// Multiplier of KL/N_task in the loss (1.0 = Eq. 8 per sample).
+    /// Multiplier of KL/N_task in the loss (1.0 = Eq. 8 per sample). 0.1, chosen on the validation
+    /// carve-out over 4 run seeds (TRAINING.md): with 1.0 the anchor, ∝ 1/N_task, all but freezes the
+    /// small last task (Slip, 64 training samples there) — ACC 76.1 against 81.7 %.
     pub kl_scale: f32,
     /// γ of the curvature correction ([`super::curvature`]): after each task the trunk precision
     /// gains `γ·N_task·F` (sampled Fisher of the means). 0 = off (Alg. 1 as written).
@@ -83,7 +85,7 @@ impl Default for PsnnConfig {
             init_gain: 1.0,
             init_logvar: -11.0,
             prior_var: 1.0,
-            kl_scale: 1.0,
+            kl_scale: 0.1,
             curvature: 0.0,
             eval: EvalMode::Stochastic { passes: 5 },
             flush_below: 1e-30,
