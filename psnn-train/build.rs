@@ -19,8 +19,20 @@ fn files(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
-/// FNV-1a 64 over (relative path, contents) of every file, in sorted path order.
-fn hash(root: &Path, paths: &[PathBuf]) -> u64 {
+/// `Cargo.lock` without the `psnn-core` package entry: the ANN baselines never call psnn-core, so a
+/// dependency added to it must not throw away finished ANN runs.
+fn lock_without_core(lock: &[u8]) -> Vec<u8> {
+    let text = String::from_utf8_lossy(lock);
+    text.split("\n[[package]]\n")
+        .filter(|block| !block.starts_with("name = \"psnn-core\"\n"))
+        .collect::<Vec<_>>()
+        .join("\n[[package]]\n")
+        .into_bytes()
+}
+
+/// FNV-1a 64 over (relative path, contents) of every file, in sorted path order; `Cargo.lock` is
+/// read through `filter_lock`.
+fn hash(root: &Path, paths: &[PathBuf], filter_lock: fn(&[u8]) -> Vec<u8>) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     let mut eat = |bytes: &[u8]| {
         for &b in bytes {
@@ -32,7 +44,12 @@ fn hash(root: &Path, paths: &[PathBuf]) -> u64 {
         let rel = p.strip_prefix(root).unwrap_or(p);
         eat(rel.to_string_lossy().replace('\\', "/").as_bytes());
         eat(&[0]);
-        eat(&std::fs::read(p).unwrap_or_default());
+        let bytes = std::fs::read(p).unwrap_or_default();
+        if p.file_name().is_some_and(|n| n == "Cargo.lock") {
+            eat(&filter_lock(&bytes));
+        } else {
+            eat(&bytes);
+        }
         eat(&[0]);
     }
     h
@@ -79,10 +96,10 @@ fn main() {
         .collect();
     ann.push(lock.clone());
     ann.sort();
-    println!("cargo:rustc-env=PSNN_SRC_HASH={:016x}", hash(&root, &all));
+    println!("cargo:rustc-env=PSNN_SRC_HASH={:016x}", hash(&root, &all, |b| b.to_vec()));
     println!(
         "cargo:rustc-env=PSNN_SRC_HASH_ANN={:016x}",
-        hash(&root, &ann)
+        hash(&root, &ann, lock_without_core)
     );
     println!("cargo:rerun-if-changed=src");
     println!("cargo:rerun-if-changed=../psnn-core/src");
