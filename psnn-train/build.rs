@@ -96,7 +96,10 @@ fn main() {
         .collect();
     ann.push(lock.clone());
     ann.sort();
-    println!("cargo:rustc-env=PSNN_SRC_HASH={:016x}", hash(&root, &all, |b| b.to_vec()));
+    println!(
+        "cargo:rustc-env=PSNN_SRC_HASH={:016x}",
+        hash(&root, &all, |b| b.to_vec())
+    );
     println!(
         "cargo:rustc-env=PSNN_SRC_HASH_ANN={:016x}",
         hash(&root, &ann, lock_without_core)
