@@ -26,16 +26,23 @@ const EXP_LO: f32 = -87.336_55;
 pub fn exp(x: f32) -> f32 {
     // Fast path: k ∈ [−126, 127], so 2^k is one normal exponent field.
     if x > -87.0 && x < 88.0 {
-        let (er, k) = exp_reduced(x);
-        er * f32::from_bits(((k + 127) as u32) << 23)
+        exp_in_range(x)
     } else {
         exp_edge(x)
     }
 }
 
+/// The fast path of [`exp`], for `−87 ≤ x ≤ 88` (other inputs give a meaningless value, never a
+/// panic, once clamped into that range by the caller).
+#[inline(always)]
+pub(super) fn exp_in_range(x: f32) -> f32 {
+    let (er, k) = exp_reduced(x);
+    er * f32::from_bits(((k + 127) as u32) << 23)
+}
+
 /// `(e^r, k)` with `x = k·ln2 + r` (for `|x| < 89`).
 #[inline(always)]
-pub(super) fn exp_reduced(x: f32) -> (f32, i32) {
+fn exp_reduced(x: f32) -> (f32, i32) {
     // Round x·log₂e to the nearest integer with the 1.5·2²³ trick (|x·log₂e| < 2²²).
     // k is read from the low mantissa bits of the shifted sum (= `kf as i32` here, but branch- and
     // conversion-free, so loops over neurons vectorise).

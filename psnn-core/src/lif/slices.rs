@@ -6,7 +6,7 @@
 //! compiler vectorises it: the trainer's forward spends most of its time in these two passes), and
 //! the few elements outside it are recomputed by the scalar kernel.
 
-use super::f32math::{exp_reduced, sqrt_normal};
+use super::f32math::{exp_in_range, sqrt_normal};
 
 /// `out[i] = escape_sigma(base_sigma, var_sums[i], sigma_floor)` (the shorter slice sets the length).
 pub fn escape_sigmas(base_sigma: f32, var_sums: &[f32], sigma_floor: f32, out: &mut [f32]) {
@@ -37,8 +37,7 @@ pub fn firing_probabilities(u: &[f32], v_th: f32, sigma: &[f32], out: &mut [f32]
         // In range the clamp is the identity; outside it only keeps 2^k a normal number (the
         // element is redone below). `max`/`min`, not `clamp`: NaN must map to a finite value.
         #[allow(clippy::manual_clamp)]
-        let (er, k) = exp_reduced(x.max(-87.0).min(88.0));
-        let e = er * f32::from_bits(((k + 127) as u32) << 23);
+        let e = exp_in_range(x.max(-87.0).min(88.0));
         *o = 1.0 / (1.0 + e);
     }
     if edge {
