@@ -290,7 +290,9 @@ pub fn run(
             r.cached = true;
             return Ok(r);
         }
+        let slot = crate::parallel::RunSlot::enter();
         let r = run_one(name, seed, bench, cfg, &mut |p| progress(name, seed, p))?;
+        drop(slot);
         if let Some(c) = &cfg.cache {
             c.put(&key, &r).map_err(|e| {
                 ExperimentError::Device(format!("cache {}: {e}", c.dir().display()))

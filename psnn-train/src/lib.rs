@@ -13,6 +13,7 @@ pub mod learner;
 pub mod methods;
 pub mod metrics;
 pub mod optim;
+pub mod parallel;
 pub mod probe;
 pub mod protocol;
 pub mod psnn;

@@ -81,8 +81,8 @@ impl MethodConfig {
     /// Everything that determines a run of `name` (for the run cache): the protocol and that
     /// method family's own settings.
     pub fn fingerprint(&self, name: &str) -> String {
-        if name.starts_with("ann-") {
-            format!("{:?}", self.ann_config())
+        if let Some(m) = crate::ann::Method::from_name(name) {
+            self.ann_config().fingerprint(m)
         } else {
             format!("{:?}", self.psnn_config())
         }

@@ -138,4 +138,85 @@ impl AnnConfig {
         }
         Ok(())
     }
+
+    /// The settings a run of `method` reads, as text (the run cache's configuration key): the
+    /// protocol and network for every method plus that method's own knobs, so that re-tuning one
+    /// method's strength does not throw away the finished runs of the others. Exhaustive by
+    /// destructuring: a new field does not compile until it is placed here.
+    pub fn fingerprint(&self, method: Method) -> String {
+        let AnnConfig {
+            epochs,
+            batch,
+            lr,
+            t_steps,
+            forget_bias,
+            fc_relu,
+            ewc_lambda,
+            ewc_fisher_samples,
+            si_c,
+            si_xi,
+            lwf_alpha,
+            lwf_temperature,
+            vcl_train_samples,
+            vcl_test_samples,
+            vcl_logvar_init,
+            vcl_prior_var,
+        } = self;
+        let common = format!(
+            "{} epochs={epochs} batch={batch} lr={lr:?} t_steps={t_steps} forget_bias={forget_bias:?} fc_relu={fc_relu}",
+            method.name()
+        );
+        let own = match method {
+            Method::Naive | Method::Joint => String::new(),
+            Method::Ewc => format!(
+                " ewc_lambda={ewc_lambda:?} ewc_fisher_samples={ewc_fisher_samples}"
+            ),
+            Method::Si => format!(" si_c={si_c:?} si_xi={si_xi:?}"),
+            Method::Lwf => format!(
+                " lwf_alpha={lwf_alpha:?} lwf_temperature={lwf_temperature:?}"
+            ),
+            Method::Vcl => format!(
+                " vcl_train_samples={vcl_train_samples} vcl_test_samples={vcl_test_samples} vcl_logvar_init={vcl_logvar_init:?} vcl_prior_var={vcl_prior_var:?}"
+            ),
+        };
+        common + &own
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fingerprint_changes_with_the_methods_own_knobs_only() {
+        let base = AnnConfig::default();
+        let si = AnnConfig {
+            si_c: 3.0,
+            ..base.clone()
+        };
+        assert_ne!(base.fingerprint(Method::Si), si.fingerprint(Method::Si));
+        for m in [
+            Method::Naive,
+            Method::Ewc,
+            Method::Lwf,
+            Method::Vcl,
+            Method::Joint,
+        ] {
+            assert_eq!(base.fingerprint(m), si.fingerprint(m), "{}", m.name());
+        }
+        let lr = AnnConfig {
+            lr: 3e-3,
+            ..base.clone()
+        };
+        for m in Method::ALL {
+            assert_ne!(base.fingerprint(m), lr.fingerprint(m), "{}", m.name());
+            assert!(base.fingerprint(m).starts_with(m.name()));
+        }
+        let vcl = AnnConfig {
+            vcl_logvar_init: -6.0,
+            ..base.clone()
+        };
+        assert_ne!(base.fingerprint(Method::Vcl), vcl.fingerprint(Method::Vcl));
+        assert_eq!(base.fingerprint(Method::Ewc), vcl.fingerprint(Method::Ewc));
+    }
 }

@@ -85,6 +85,53 @@ pub fn gemm_par_rows(
         });
 }
 
+/// [`gemm`] split into `pieces` fixed blocks of output **columns** run with rayon (for products whose
+/// `m` is too small to split by rows). Each output element is computed by the same sequence of
+/// operations as in the unsplit product, so the split is bit-identical on any thread count.
+#[allow(clippy::too_many_arguments)]
+pub fn gemm_par_cols(
+    pieces: usize,
+    m: usize,
+    n: usize,
+    k: usize,
+    alpha: f32,
+    a: &[f32],
+    op_a: Op,
+    b: &[f32],
+    op_b: Op,
+    beta: f32,
+    c: &mut [f32],
+) {
+    use ndarray::{Axis, Slice};
+    use rayon::prelude::*;
+    if m == 0 || n == 0 {
+        return;
+    }
+    let av = match op_a {
+        Op::N => view(a, m, k, Op::N),
+        Op::T => view(a, k, m, Op::T),
+    };
+    let bv = match op_b {
+        Op::N => view(b, k, n, Op::N),
+        Op::T => view(b, n, k, Op::T),
+    };
+    let pieces = pieces.clamp(1, n);
+    let cols = n.div_ceil(pieces);
+    let mut rest = ArrayViewMut2::from_shape((m, n), &mut c[..m * n]).expect("gemm output shape");
+    let mut jobs = Vec::with_capacity(pieces);
+    let mut j0 = 0;
+    while j0 < n {
+        let w = cols.min(n - j0);
+        let (left, right) = rest.split_at(Axis(1), w);
+        jobs.push((bv.slice_axis(Axis(1), Slice::from(j0..j0 + w)), left));
+        rest = right;
+        j0 += w;
+    }
+    jobs.into_par_iter().for_each(|(bb, mut cc)| {
+        general_mat_mul(alpha, &av, &bb, beta, &mut cc);
+    });
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -156,6 +203,24 @@ mod tests {
             let mut split = vec![0.0; m * n];
             gemm_par_rows(pieces, m, n, k, 1.0, &a, &b, Op::N, 0.0, &mut split);
             assert_eq!(whole, split, "pieces {pieces}");
+        }
+    }
+
+    #[test]
+    fn column_split_is_bit_identical_to_the_whole_product() {
+        // The shapes of the BPTT weight-gradient products: a long k (all timesteps × batch).
+        let (m, n, k) = (37, 70, 301);
+        for &ta in &[Op::N, Op::T] {
+            let a = pseudo(m * k, 6);
+            let b = pseudo(k * n, 7);
+            let c0 = pseudo(m * n, 8);
+            let mut whole = c0.clone();
+            gemm(m, n, k, 1.0, &a, ta, &b, Op::N, 1.0, &mut whole);
+            for pieces in [1, 2, 3, 8] {
+                let mut split = c0.clone();
+                gemm_par_cols(pieces, m, n, k, 1.0, &a, ta, &b, Op::N, 1.0, &mut split);
+                assert_eq!(whole, split, "{ta:?} pieces {pieces}");
+            }
         }
     }
 }

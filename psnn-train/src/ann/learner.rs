@@ -298,42 +298,47 @@ impl AnnLearner {
         };
         let hd = self.shape.n_hid;
         let mut fisher = vec![0.0f32; self.trunk.len()];
-        let mut g = vec![0.0f32; self.trunk.len()];
         let c = self.heads[head].len() / (hd + 1);
         let (mut z, mut p) = (vec![0.0; c], vec![0.0; c]);
         let mut gh = vec![0.0; self.heads[head].len()];
-        for s in &samples[..n] {
+        // Batches of the training batch size: one recurrence per batch, then every sample's own
+        // gradient (the same bits as one sample at a time; the chunk size only changes speed).
+        for chunk in samples[..n].chunks(self.cfg.batch.max(1)) {
+            let refs: Vec<&SpikeTrain> = chunk.iter().map(|s| &s.spikes).collect();
             let last = self
                 .cache
                 .forward_with(
                     &self.shape,
                     &self.trunk,
-                    &[&s.spikes],
+                    &refs,
                     self.cfg.t_steps,
                     self.cfg.fc_relu,
                 )
                 .to_vec();
-            head_forward(&self.heads[head], hd, &last, &mut z);
-            softmax(&z, 1.0, &mut p);
-            let u: f32 = self.rng.random();
-            let mut acc = 0.0;
-            let mut y = c - 1;
-            for (k, &pk) in p.iter().enumerate() {
-                acc += pk;
-                if u < acc {
-                    y = k;
-                    break;
+            let mut dh = vec![0.0; chunk.len() * hd];
+            for (li, dhi) in last.chunks_exact(hd).zip(dh.chunks_exact_mut(hd)) {
+                head_forward(&self.heads[head], hd, li, &mut z);
+                softmax(&z, 1.0, &mut p);
+                let u: f32 = self.rng.random();
+                let mut acc = 0.0;
+                let mut y = c - 1;
+                for (k, &pk) in p.iter().enumerate() {
+                    acc += pk;
+                    if u < acc {
+                        y = k;
+                        break;
+                    }
                 }
+                let mut dz = vec![0.0; c];
+                cross_entropy(&z, y, 1.0, &mut dz);
+                head_backward(&self.heads[head], hd, li, &dz, &mut gh, dhi);
             }
-            let mut dz = vec![0.0; c];
-            cross_entropy(&z, y, 1.0, &mut dz);
-            let mut dh = vec![0.0; hd];
-            head_backward(&self.heads[head], hd, &last, &dz, &mut gh, &mut dh);
-            g.fill(0.0);
-            self.cache.backward(&self.shape, &self.trunk, &dh, &mut g);
-            for (f, &x) in fisher.iter_mut().zip(&g) {
-                *f += x * x;
-            }
+            self.cache
+                .backward_per_sample(&self.shape, &self.trunk, &dh, |_, g| {
+                    for (f, &x) in fisher.iter_mut().zip(g) {
+                        *f += x * x;
+                    }
+                });
         }
         for f in &mut fisher {
             *f /= n.max(1) as f32;

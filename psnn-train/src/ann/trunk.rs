@@ -7,7 +7,7 @@
 //! recurrent step is one `B × H · H × 4H` product per step, and all buffers are reused across batches.
 //! Activations are stored time-major (row `t·B + b`) so every per-step block is contiguous.
 
-use super::gemm::{gemm, gemm_par_rows, Op};
+use super::gemm::{gemm, gemm_par_cols, gemm_par_rows, Op};
 use crate::data::SpikeTrain;
 use rand::{Rng, RngExt};
 
@@ -99,6 +99,114 @@ pub(crate) fn fast_tanh(x: f32) -> f32 {
     1.0 - 2.0 / ((2.0 * x).exp() + 1.0)
 }
 
+/// Per-step blocks of a time-major buffer (`block` values per step), each cut after `split` values:
+/// the first and second row group's parts of every step.
+fn halves(buf: &mut [f32], block: usize, split: usize) -> (Vec<&mut [f32]>, Vec<&mut [f32]>) {
+    buf.chunks_exact_mut(block)
+        .map(|x| x.split_at_mut(split))
+        .unzip()
+}
+
+/// [`halves`] of a read-only buffer.
+fn halves_ref(buf: &[f32], block: usize, split: usize) -> (Vec<&[f32]>, Vec<&[f32]>) {
+    buf.chunks_exact(block).map(|x| x.split_at(split)).unzip()
+}
+
+/// The LSTM recurrence of `rows` samples over all steps. Per step `z[t]` (`rows × 4H`) holds the input
+/// projection on entry and the gate activations on exit; `c`, `h` have T + 1 blocks (block 0 = zeros),
+/// `tc` has T.
+#[allow(clippy::too_many_arguments)]
+fn lstm_forward_rows(
+    rows: usize,
+    hd: usize,
+    wh: &[f32],
+    bias: &[f32],
+    mut z: Vec<&mut [f32]>,
+    mut c: Vec<&mut [f32]>,
+    mut tc: Vec<&mut [f32]>,
+    mut h: Vec<&mut [f32]>,
+) {
+    if rows == 0 {
+        return;
+    }
+    let g = 4 * hd;
+    for step in 0..z.len() {
+        let z = &mut *z[step];
+        let (hp, hn) = h.split_at_mut(step + 1);
+        let (h_prev, h_next) = (&*hp[step], &mut *hn[0]);
+        gemm(rows, g, hd, 1.0, h_prev, Op::N, wh, Op::N, 1.0, z);
+        let (cp, cn) = c.split_at_mut(step + 1);
+        let (c_prev, c_next) = (&*cp[step], &mut *cn[0]);
+        let tc = &mut *tc[step];
+        for i in 0..rows {
+            let zi = &mut z[i * g..(i + 1) * g];
+            for (x, &bb) in zi.iter_mut().zip(bias) {
+                *x += bb;
+            }
+            let (zio, zgo) = zi.split_at_mut(2 * hd);
+            for x in zio.iter_mut() {
+                *x = sigmoid(*x);
+            }
+            let (zg, zo) = zgo.split_at_mut(hd);
+            for x in zg.iter_mut() {
+                *x = fast_tanh(*x);
+            }
+            for x in zo.iter_mut() {
+                *x = sigmoid(*x);
+            }
+            let (zi_, zf) = zio.split_at(hd);
+            for k in 0..hd {
+                let c = zf[k] * c_prev[i * hd + k] + zi_[k] * zg[k];
+                let th = fast_tanh(c);
+                c_next[i * hd + k] = c;
+                tc[i * hd + k] = th;
+                h_next[i * hd + k] = zo[k] * th;
+            }
+        }
+    }
+}
+
+/// Backpropagation through the recurrence of `rows` samples: `dh`, `dc` (`rows × H`) enter as the
+/// gradient at the last step; `dz[t]` receives the gate pre-activation gradients.
+#[allow(clippy::too_many_arguments)]
+fn lstm_backward_rows(
+    rows: usize,
+    hd: usize,
+    wh: &[f32],
+    gates: &[&[f32]],
+    mut dz: Vec<&mut [f32]>,
+    c: &[&[f32]],
+    tc: &[&[f32]],
+    dh: &mut [f32],
+    dc: &mut [f32],
+) {
+    if rows == 0 {
+        return;
+    }
+    let g = 4 * hd;
+    for step in (0..dz.len()).rev() {
+        let (gt, dz, c_prev, tc) = (gates[step], &mut *dz[step], c[step], tc[step]);
+        for i in 0..rows {
+            let gi = &gt[i * g..(i + 1) * g];
+            let dzi = &mut dz[i * g..(i + 1) * g];
+            for k in 0..hd {
+                let (ig, fg, cg, og) = (gi[k], gi[hd + k], gi[2 * hd + k], gi[3 * hd + k]);
+                let th = tc[i * hd + k];
+                let dhk = dh[i * hd + k];
+                let dck = dc[i * hd + k] + dhk * og * (1.0 - th * th);
+                dzi[k] = dck * cg * ig * (1.0 - ig);
+                dzi[hd + k] = dck * c_prev[i * hd + k] * fg * (1.0 - fg);
+                dzi[2 * hd + k] = dck * ig * (1.0 - cg * cg);
+                dzi[3 * hd + k] = dhk * th * og * (1.0 - og);
+                dc[i * hd + k] = dck * fg;
+            }
+        }
+        if step > 0 {
+            gemm(rows, hd, g, 1.0, dz, Op::N, wh, Op::T, 0.0, dh);
+        }
+    }
+}
+
 /// Forward activations and backward scratch for one batch; reused across batches.
 #[derive(Clone, Debug, Default)]
 pub struct TrunkCache {
@@ -122,6 +230,8 @@ pub struct TrunkCache {
     dh1: Vec<f32>,
     dh: Vec<f32>,
     dc: Vec<f32>,
+    /// Split the recurrence into two row groups: `None` = when the pool has a spare thread.
+    split_rows: Option<bool>,
 }
 
 fn resize(v: &mut Vec<f32>, n: usize) {
@@ -129,6 +239,14 @@ fn resize(v: &mut Vec<f32>, n: usize) {
 }
 
 impl TrunkCache {
+    /// Whether the recurrence of a batch of `b` runs as two row groups side by side.
+    fn split_rows(&self, b: usize) -> bool {
+        b > 1
+            && self
+                .split_rows
+                .unwrap_or_else(crate::parallel::spare_threads)
+    }
+
     /// Batch size of the last forward pass.
     pub fn batch(&self) -> usize {
         self.b
@@ -221,38 +339,23 @@ impl TrunkCache {
         );
         self.c[..b * hd].fill(0.0);
         self.h[..b * hd].fill(0.0);
-        let bh = b * hd;
-        for step in 0..t {
-            let z = &mut self.gates[step * b * g..(step + 1) * b * g];
-            let (h_prev, h_next) = self.h[step * bh..(step + 2) * bh].split_at_mut(bh);
-            gemm(b, g, hd, 1.0, h_prev, Op::N, wh, Op::N, 1.0, z);
-            let (c_prev, c_next) = self.c[step * bh..(step + 2) * bh].split_at_mut(bh);
-            let tc = &mut self.tc[step * bh..(step + 1) * bh];
-            for i in 0..b {
-                let zi = &mut z[i * g..(i + 1) * g];
-                for (x, &bb) in zi.iter_mut().zip(bias) {
-                    *x += bb;
-                }
-                let (zio, zgo) = zi.split_at_mut(2 * hd);
-                for x in zio.iter_mut() {
-                    *x = sigmoid(*x);
-                }
-                let (zg, zo) = zgo.split_at_mut(hd);
-                for x in zg.iter_mut() {
-                    *x = fast_tanh(*x);
-                }
-                for x in zo.iter_mut() {
-                    *x = sigmoid(*x);
-                }
-                let (zi_, zf) = zio.split_at(hd);
-                for k in 0..hd {
-                    let c = zf[k] * c_prev[i * hd + k] + zi_[k] * zg[k];
-                    let th = fast_tanh(c);
-                    c_next[i * hd + k] = c;
-                    tc[i * hd + k] = th;
-                    h_next[i * hd + k] = zo[k] * th;
-                }
-            }
+        // The recurrence of different samples is independent: with a spare thread, two row groups
+        // run side by side through all steps (each row is computed exactly as in the whole-batch
+        // product, so the choice never changes the result).
+        let split_rows = self.split_rows(b);
+        let split = if split_rows { b / 2 } else { 0 };
+        let (z0, z1) = halves(&mut self.gates[..rows * g], b * g, split * g);
+        let (c0, c1) = halves(&mut self.c, b * hd, split * hd);
+        let (tc0, tc1) = halves(&mut self.tc[..rows * hd], b * hd, split * hd);
+        let (h0, h1) = halves(&mut self.h, b * hd, split * hd);
+        let (r0, r1) = (split, b - split);
+        let first = || lstm_forward_rows(r0, hd, wh, bias, z0, c0, tc0, h0);
+        let second = || lstm_forward_rows(r1, hd, wh, bias, z1, c1, tc1, h1);
+        if split_rows {
+            rayon::join(first, second);
+        } else {
+            first();
+            second();
         }
         self.last_hidden(s)
     }
@@ -264,79 +367,147 @@ impl TrunkCache {
             s.len(),
             "trunk gradient buffer has the wrong length"
         );
+        self.backward_recurrence(s, w, d_last);
+        let rows = self.t * self.b;
+        resize(&mut self.dh1, rows * s.n_fc);
+        let active = |r: usize| &self.idx[self.off[r] as usize..self.off[r + 1] as usize];
+        weight_gradients(
+            s,
+            w,
+            self.relu,
+            rows,
+            &self.h[..rows * s.n_hid],
+            &self.h1,
+            &self.dz,
+            &mut self.dh1,
+            &active,
+            grad,
+        );
+    }
+
+    /// The trunk gradient of every sample of the batch on its own: `each(i, ∂L_i/∂w)` in sample order,
+    /// where `d_last` row `i` is `∂L_i/∂readout_i`. Bit-identical to [`Self::backward`] on sample `i`
+    /// alone, but the recurrence runs once for the whole batch (the EWC Fisher needs per-sample
+    /// gradients, and one-row recurrent products spend their time repacking `W_h`).
+    pub fn backward_per_sample(
+        &mut self,
+        s: &TrunkShape,
+        w: &[f32],
+        d_last: &[f32],
+        mut each: impl FnMut(usize, &[f32]),
+    ) {
+        self.backward_recurrence(s, w, d_last);
         let (b, t, f, hd, g) = (self.b, self.t, s.n_fc, s.n_hid, s.g());
+        let (mut hs, mut h1s, mut dzs) = (vec![0.0; t * hd], vec![0.0; t * f], vec![0.0; t * g]);
+        let mut dh1s = vec![0.0; t * f];
+        let mut grad = vec![0.0; s.len()];
+        for i in 0..b {
+            for step in 0..t {
+                let r = step * b + i;
+                hs[step * hd..(step + 1) * hd].copy_from_slice(&self.h[r * hd..(r + 1) * hd]);
+                h1s[step * f..(step + 1) * f].copy_from_slice(&self.h1[r * f..(r + 1) * f]);
+                dzs[step * g..(step + 1) * g].copy_from_slice(&self.dz[r * g..(r + 1) * g]);
+            }
+            let active = |step: usize| {
+                let r = step * b + i;
+                &self.idx[self.off[r] as usize..self.off[r + 1] as usize]
+            };
+            grad.fill(0.0);
+            weight_gradients(
+                s, w, self.relu, t, &hs, &h1s, &dzs, &mut dh1s, &active, &mut grad,
+            );
+            each(i, &grad);
+        }
+    }
+
+    /// BPTT through the recurrence: fills `dz` (gate pre-activation gradients of every row) from
+    /// `d_last`.
+    fn backward_recurrence(&mut self, s: &TrunkShape, w: &[f32], d_last: &[f32]) {
+        let (b, t, hd, g) = (self.b, self.t, s.n_hid, s.g());
         let rows = t * b;
         let bh = b * hd;
         resize(&mut self.dz, rows * g);
-        resize(&mut self.dh1, rows * f);
         resize(&mut self.dh, bh);
         resize(&mut self.dc, bh);
         self.dh.copy_from_slice(&d_last[..bh]);
         self.dc.fill(0.0);
-        let (wx, wh) = (&w[s.o_wx()..s.o_wh()], &w[s.o_wh()..s.o_b()]);
-        for step in (0..t).rev() {
-            let gt = &self.gates[step * b * g..(step + 1) * b * g];
-            let dz = &mut self.dz[step * b * g..(step + 1) * b * g];
-            let c_prev = &self.c[step * bh..(step + 1) * bh];
-            let tc = &self.tc[step * bh..(step + 1) * bh];
-            for i in 0..b {
-                let gi = &gt[i * g..(i + 1) * g];
-                let dzi = &mut dz[i * g..(i + 1) * g];
-                for k in 0..hd {
-                    let (ig, fg, cg, og) = (gi[k], gi[hd + k], gi[2 * hd + k], gi[3 * hd + k]);
-                    let th = tc[i * hd + k];
-                    let dh = self.dh[i * hd + k];
-                    let dc = self.dc[i * hd + k] + dh * og * (1.0 - th * th);
-                    dzi[k] = dc * cg * ig * (1.0 - ig);
-                    dzi[hd + k] = dc * c_prev[i * hd + k] * fg * (1.0 - fg);
-                    dzi[2 * hd + k] = dc * ig * (1.0 - cg * cg);
-                    dzi[3 * hd + k] = dh * th * og * (1.0 - og);
-                    self.dc[i * hd + k] = dc * fg;
-                }
-            }
-            if step > 0 {
-                gemm(b, hd, g, 1.0, dz, Op::N, wh, Op::T, 0.0, &mut self.dh);
+        let wh = &w[s.o_wh()..s.o_b()];
+        let split_rows = self.split_rows(b);
+        let split = if split_rows { b / 2 } else { 0 };
+        let (gt0, gt1) = halves_ref(&self.gates[..rows * g], b * g, split * g);
+        let (dz0, dz1) = halves(&mut self.dz[..rows * g], b * g, split * g);
+        let (c0, c1) = halves_ref(&self.c[..rows * hd], bh, split * hd);
+        let (tc0, tc1) = halves_ref(&self.tc[..rows * hd], bh, split * hd);
+        let (dh0, dh1) = self.dh.split_at_mut(split * hd);
+        let (dc0, dc1) = self.dc.split_at_mut(split * hd);
+        let (r0, r1) = (split, b - split);
+        let first = || lstm_backward_rows(r0, hd, wh, &gt0, dz0, &c0, &tc0, dh0, dc0);
+        let second = || lstm_backward_rows(r1, hd, wh, &gt1, dz1, &c1, &tc1, dh1, dc1);
+        if split_rows {
+            rayon::join(first, second);
+        } else {
+            first();
+            second();
+        }
+    }
+}
+
+/// Weight gradients from the gate gradients `dz` of `rows` rows (time-major, with their previous
+/// hidden states `h_prev`, FC outputs `h1` and active inputs `active(r)`); **adds** into `grad`.
+/// `dh1` is scratch (`rows × n_fc`).
+#[allow(clippy::too_many_arguments)]
+fn weight_gradients<'a>(
+    s: &TrunkShape,
+    w: &[f32],
+    relu: bool,
+    rows: usize,
+    h_prev: &[f32],
+    h1: &[f32],
+    dz: &[f32],
+    dh1: &mut [f32],
+    active: &dyn Fn(usize) -> &'a [u16],
+    grad: &mut [f32],
+) {
+    let (f, hd, g) = (s.n_fc, s.n_hid, s.g());
+    let wx = &w[s.o_wx()..s.o_wh()];
+    let (g_head, g_rest) = grad.split_at_mut(s.o_wx());
+    let (gw1, gb1) = g_head.split_at_mut(s.o_b1());
+    let (gwx, g_rest) = g_rest.split_at_mut(f * g);
+    let (gwh, gb) = g_rest.split_at_mut(hd * g);
+    let (dz, h1) = (&dz[..rows * g], &h1[..rows * f]);
+    let dh1 = &mut dh1[..rows * f];
+    // Recurrent and input weights: one product each over all rows, and the gradient into the FC
+    // output; the three products run side by side in fixed pieces (each element is computed
+    // identically whatever the thread count).
+    rayon::join(
+        || gemm_par_cols(PIECES, hd, g, rows, 1.0, h_prev, Op::T, dz, Op::N, 1.0, gwh),
+        || {
+            rayon::join(
+                || gemm_par_cols(PIECES, f, g, rows, 1.0, h1, Op::T, dz, Op::N, 1.0, gwx),
+                || gemm_par_rows(PIECES, rows, f, g, 1.0, dz, wx, Op::T, 0.0, dh1),
+            )
+        },
+    );
+    for r in 0..rows {
+        for (x, &y) in gb.iter_mut().zip(&dz[r * g..(r + 1) * g]) {
+            *x += y;
+        }
+    }
+    // Through the ReLU and the event-driven FC: sparse outer product.
+    for r in 0..rows {
+        let d = &mut dh1[r * f..(r + 1) * f];
+        for (x, &y) in d.iter_mut().zip(&h1[r * f..(r + 1) * f]) {
+            if relu && y <= 0.0 {
+                *x = 0.0;
             }
         }
-        let (g_head, g_rest) = grad.split_at_mut(s.o_wx());
-        let (gw1, gb1) = g_head.split_at_mut(s.o_b1());
-        let (gwx, g_rest) = g_rest.split_at_mut(f * g);
-        let (gwh, gb) = g_rest.split_at_mut(hd * g);
-        // Recurrent and input weights: one product each over all steps, and the gradient into the
-        // FC output; three independent products run side by side (each computed identically
-        // whatever the thread count).
-        let (h_all, h1, dz) = (&self.h[..rows * hd], &self.h1, &self.dz);
-        let dh1 = &mut self.dh1;
-        rayon::join(
-            || gemm(hd, g, rows, 1.0, h_all, Op::T, dz, Op::N, 1.0, gwh),
-            || {
-                rayon::join(
-                    || gemm(f, g, rows, 1.0, h1, Op::T, dz, Op::N, 1.0, gwx),
-                    || gemm(rows, f, g, 1.0, dz, Op::N, wx, Op::T, 0.0, dh1),
-                )
-            },
-        );
-        for r in 0..rows {
-            for (x, &y) in gb.iter_mut().zip(&self.dz[r * g..(r + 1) * g]) {
-                *x += y;
-            }
+        for (x, &y) in gb1.iter_mut().zip(d.iter()) {
+            *x += y;
         }
-        // Through the ReLU and the event-driven FC: sparse outer product.
-        for r in 0..rows {
-            let d = &mut self.dh1[r * f..(r + 1) * f];
-            for (x, &y) in d.iter_mut().zip(&self.h1[r * f..(r + 1) * f]) {
-                if self.relu && y <= 0.0 {
-                    *x = 0.0;
-                }
-            }
-            for (x, &y) in gb1.iter_mut().zip(d.iter()) {
+        for &j in active(r) {
+            let row = &mut gw1[j as usize * f..(j as usize + 1) * f];
+            for (x, &y) in row.iter_mut().zip(d.iter()) {
                 *x += y;
-            }
-            for &j in &self.idx[self.off[r] as usize..self.off[r + 1] as usize] {
-                let row = &mut gw1[j as usize * f..(j as usize + 1) * f];
-                for (x, &y) in row.iter_mut().zip(d.iter()) {
-                    *x += y;
-                }
             }
         }
     }
@@ -411,5 +582,59 @@ mod tests {
             worst = worst.max(err);
         }
         assert!(worst < 2e-2, "worst relative error {worst}");
+    }
+
+    #[test]
+    fn split_recurrence_is_bit_identical_to_the_whole_batch() {
+        let s = TrunkShape::PAPER;
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
+        let w = s.init(&mut rng);
+        for b in [20, 7, 2] {
+            let xs = toy_inputs(&mut rng, b, 12, s.n_in);
+            let refs: Vec<&SpikeTrain> = xs.iter().collect();
+            let d_last: Vec<f32> = (0..b * s.n_hid)
+                .map(|_| rng.random_range(-1.0..1.0))
+                .collect();
+            let run = |split: bool| {
+                let mut c = TrunkCache {
+                    split_rows: Some(split),
+                    ..TrunkCache::default()
+                };
+                let h = c.forward(&s, &w, &refs, 12).to_vec();
+                let mut grad = vec![0.0; s.len()];
+                c.backward(&s, &w, &d_last, &mut grad);
+                (h, grad)
+            };
+            let (whole, split) = (run(false), run(true));
+            assert!(whole.1.iter().any(|&g| g != 0.0), "degenerate test");
+            assert_eq!(whole, split, "batch {b}");
+        }
+    }
+
+    #[test]
+    fn per_sample_gradients_are_bit_identical_to_one_sample_at_a_time() {
+        let s = TrunkShape::PAPER;
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(10);
+        let w = s.init(&mut rng);
+        let (b, t) = (7, 12);
+        let xs = toy_inputs(&mut rng, b, t, s.n_in);
+        let refs: Vec<&SpikeTrain> = xs.iter().collect();
+        let d_last: Vec<f32> = (0..b * s.n_hid)
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect();
+        let mut batched = Vec::new();
+        let mut cache = TrunkCache::default();
+        cache.forward(&s, &w, &refs, t);
+        cache.backward_per_sample(&s, &w, &d_last, |i, g| batched.push((i, g.to_vec())));
+        assert_eq!(batched.len(), b);
+        for (i, (j, g)) in batched.iter().enumerate() {
+            assert_eq!(i, *j);
+            let mut one = TrunkCache::default();
+            one.forward(&s, &w, &[refs[i]], t);
+            let mut want = vec![0.0; s.len()];
+            one.backward(&s, &w, &d_last[i * s.n_hid..(i + 1) * s.n_hid], &mut want);
+            assert!(want.iter().any(|&x| x != 0.0), "degenerate test");
+            assert_eq!(g, &want, "sample {i}");
+        }
     }
 }
