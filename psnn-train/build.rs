@@ -77,6 +77,11 @@ fn main() {
     let root = manifest.parent().unwrap_or(&manifest).to_path_buf();
     let mut train = Vec::new();
     files(&manifest.join("src"), &mut train);
+    // The ANN settings (their defaults, parsing and fingerprint) reach a run only through the
+    // configuration text in its cache key, so changing a default must not invalidate the runs of
+    // other settings or of the PSNN methods.
+    let ann_config = manifest.join("src/ann/config.rs");
+    train.retain(|p| *p != ann_config);
     let mut core = Vec::new();
     files(&root.join("psnn-core/src"), &mut core);
     let lock = root.join("Cargo.lock");
