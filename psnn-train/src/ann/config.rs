@@ -97,7 +97,7 @@ impl Default for AnnConfig {
             fc_relu: true,
             ewc_lambda: 1000.0,
             ewc_fisher_samples: 0,
-            si_c: 1.0,
+            si_c: 10.0,
             si_xi: 0.1,
             lwf_alpha: 0.3,
             lwf_temperature: 2.0,
