@@ -4,7 +4,8 @@
 //! Weights are one flat buffer (see [`TrunkShape`]) so that the CL strategies (EWC, SI, VCL) treat the
 //! trunk as a vector. Speed: the FC layer is event-driven (an active input adds its weight row; dW1 is
 //! a sparse outer product), the LSTM's input projection for all timesteps is one product, the
-//! recurrent step is one `B × H · H × 4H` product per step, and all buffers are reused across batches.
+//! recurrent step is one `B × H · H × 4H` product per step (two row groups side by side when a thread
+//! is spare), and all buffers are reused across batches.
 //! Activations are stored time-major (row `t·B + b`) so every per-step block is contiguous.
 
 use super::gemm::{gemm, gemm_par_cols, gemm_par_rows, Op};
