@@ -27,6 +27,27 @@ fn view<'a>(a: &'a [f32], rows: usize, cols: usize, op: Op) -> ArrayView2<'a, f3
     }
 }
 
+/// `op(A)` (`m×k`) and `op(B)` (`k×n`) as views of the row-major buffers.
+fn operands<'a>(
+    m: usize,
+    n: usize,
+    k: usize,
+    a: &'a [f32],
+    op_a: Op,
+    b: &'a [f32],
+    op_b: Op,
+) -> (ArrayView2<'a, f32>, ArrayView2<'a, f32>) {
+    let av = match op_a {
+        Op::N => view(a, m, k, Op::N),
+        Op::T => view(a, k, m, Op::T),
+    };
+    let bv = match op_b {
+        Op::N => view(b, k, n, Op::N),
+        Op::T => view(b, n, k, Op::T),
+    };
+    (av, bv)
+}
+
 /// `C[m×n] = α·op(A)·op(B) + β·C`. `A` is stored `m×k` (`Op::N`) or `k×m` (`Op::T`); likewise `B` is
 /// `k×n` or `n×k`. `C` is row-major `m×n`.
 #[allow(clippy::too_many_arguments)]
@@ -45,14 +66,7 @@ pub fn gemm(
     if m == 0 || n == 0 {
         return;
     }
-    let av = match op_a {
-        Op::N => view(a, m, k, Op::N),
-        Op::T => view(a, k, m, Op::T),
-    };
-    let bv = match op_b {
-        Op::N => view(b, k, n, Op::N),
-        Op::T => view(b, n, k, Op::T),
-    };
+    let (av, bv) = operands(m, n, k, a, op_a, b, op_b);
     let mut cv = ArrayViewMut2::from_shape((m, n), &mut c[..m * n]).expect("gemm output shape");
     general_mat_mul(alpha, &av, &bv, beta, &mut cv);
 }
@@ -107,14 +121,7 @@ pub fn gemm_par_cols(
     if m == 0 || n == 0 {
         return;
     }
-    let av = match op_a {
-        Op::N => view(a, m, k, Op::N),
-        Op::T => view(a, k, m, Op::T),
-    };
-    let bv = match op_b {
-        Op::N => view(b, k, n, Op::N),
-        Op::T => view(b, n, k, Op::T),
-    };
+    let (av, bv) = operands(m, n, k, a, op_a, b, op_b);
     let pieces = pieces.clamp(1, n);
     let cols = n.div_ceil(pieces);
     let mut rest = ArrayViewMut2::from_shape((m, n), &mut c[..m * n]).expect("gemm output shape");

@@ -108,6 +108,16 @@ fn halves(buf: &mut [f32], block: usize, split: usize) -> (Vec<&mut [f32]>, Vec<
         .unzip()
 }
 
+/// Run `first` and `second`, side by side if `parallel`.
+fn both(parallel: bool, first: impl FnOnce() + Send, second: impl FnOnce() + Send) {
+    if parallel {
+        rayon::join(first, second);
+    } else {
+        first();
+        second();
+    }
+}
+
 /// [`halves`] of a read-only buffer.
 fn halves_ref(buf: &[f32], block: usize, split: usize) -> (Vec<&[f32]>, Vec<&[f32]>) {
     buf.chunks_exact(block).map(|x| x.split_at(split)).unzip()
@@ -240,12 +250,18 @@ fn resize(v: &mut Vec<f32>, n: usize) {
 }
 
 impl TrunkCache {
-    /// Whether the recurrence of a batch of `b` runs as two row groups side by side.
-    fn split_rows(&self, b: usize) -> bool {
-        b > 1
+    /// Rows of the first of two row groups that run the recurrence of a batch of `b` side by side;
+    /// 0 = one group.
+    fn group_split(&self, b: usize) -> usize {
+        let split = b > 1
             && self
                 .split_rows
-                .unwrap_or_else(crate::parallel::spare_threads)
+                .unwrap_or_else(crate::parallel::spare_threads);
+        if split {
+            b / 2
+        } else {
+            0
+        }
     }
 
     /// Batch size of the last forward pass.
@@ -343,21 +359,17 @@ impl TrunkCache {
         // The recurrence of different samples is independent: with a spare thread, two row groups
         // run side by side through all steps (each row is computed exactly as in the whole-batch
         // product, so the choice never changes the result).
-        let split_rows = self.split_rows(b);
-        let split = if split_rows { b / 2 } else { 0 };
+        let split = self.group_split(b);
         let (z0, z1) = halves(&mut self.gates[..rows * g], b * g, split * g);
         let (c0, c1) = halves(&mut self.c, b * hd, split * hd);
         let (tc0, tc1) = halves(&mut self.tc[..rows * hd], b * hd, split * hd);
         let (h0, h1) = halves(&mut self.h, b * hd, split * hd);
         let (r0, r1) = (split, b - split);
-        let first = || lstm_forward_rows(r0, hd, wh, bias, z0, c0, tc0, h0);
-        let second = || lstm_forward_rows(r1, hd, wh, bias, z1, c1, tc1, h1);
-        if split_rows {
-            rayon::join(first, second);
-        } else {
-            first();
-            second();
-        }
+        both(
+            split > 0,
+            || lstm_forward_rows(r0, hd, wh, bias, z0, c0, tc0, h0),
+            || lstm_forward_rows(r1, hd, wh, bias, z1, c1, tc1, h1),
+        );
         self.last_hidden(s)
     }
 
@@ -433,8 +445,7 @@ impl TrunkCache {
         self.dh.copy_from_slice(&d_last[..bh]);
         self.dc.fill(0.0);
         let wh = &w[s.o_wh()..s.o_b()];
-        let split_rows = self.split_rows(b);
-        let split = if split_rows { b / 2 } else { 0 };
+        let split = self.group_split(b);
         let (gt0, gt1) = halves_ref(&self.gates[..rows * g], b * g, split * g);
         let (dz0, dz1) = halves(&mut self.dz[..rows * g], b * g, split * g);
         let (c0, c1) = halves_ref(&self.c[..rows * hd], bh, split * hd);
@@ -442,14 +453,11 @@ impl TrunkCache {
         let (dh0, dh1) = self.dh.split_at_mut(split * hd);
         let (dc0, dc1) = self.dc.split_at_mut(split * hd);
         let (r0, r1) = (split, b - split);
-        let first = || lstm_backward_rows(r0, hd, wh, &gt0, dz0, &c0, &tc0, dh0, dc0);
-        let second = || lstm_backward_rows(r1, hd, wh, &gt1, dz1, &c1, &tc1, dh1, dc1);
-        if split_rows {
-            rayon::join(first, second);
-        } else {
-            first();
-            second();
-        }
+        both(
+            split > 0,
+            || lstm_backward_rows(r0, hd, wh, &gt0, dz0, &c0, &tc0, dh0, dc0),
+            || lstm_backward_rows(r1, hd, wh, &gt1, dz1, &c1, &tc1, dh1, dc1),
+        );
     }
 }
 
