@@ -72,6 +72,9 @@ pub struct AnnConfig {
     pub si_c: f32,
     /// SI damping ξ in `Ω += ω / (Δθ² + ξ)`.
     pub si_xi: f32,
+    /// SI: the path integral ω takes the gradient of the total loss, surrogate penalty included
+    /// (van de Ven's implementation), instead of the task loss alone (Zenke et al.).
+    pub si_path_total: bool,
     /// LwF weight α of the distillation term.
     pub lwf_alpha: f32,
     /// LwF distillation temperature.
@@ -99,6 +102,7 @@ impl Default for AnnConfig {
             ewc_fisher_samples: 0,
             si_c: 10.0,
             si_xi: 0.1,
+            si_path_total: false,
             lwf_alpha: 0.3,
             lwf_temperature: 2.0,
             vcl_train_samples: 1,
@@ -128,6 +132,7 @@ impl AnnConfig {
             "ewc_fisher_samples" => self.ewc_fisher_samples = num(key, value)?,
             "si_c" => self.si_c = num(key, value)?,
             "si_xi" => self.si_xi = num(key, value)?,
+            "si_path_total" => self.si_path_total = num(key, value)?,
             "lwf_alpha" => self.lwf_alpha = num(key, value)?,
             "lwf_temperature" => self.lwf_temperature = num(key, value)?,
             "vcl_train_samples" => self.vcl_train_samples = num(key, value)?,
@@ -155,6 +160,7 @@ impl AnnConfig {
             ewc_fisher_samples,
             si_c,
             si_xi,
+            si_path_total,
             lwf_alpha,
             lwf_temperature,
             vcl_train_samples,
@@ -171,7 +177,10 @@ impl AnnConfig {
             Method::Ewc => format!(
                 " ewc_lambda={ewc_lambda:?} ewc_fisher_samples={ewc_fisher_samples}"
             ),
-            Method::Si => format!(" si_c={si_c:?} si_xi={si_xi:?}"),
+            Method::Si => format!(
+                " si_c={si_c:?} si_xi={si_xi:?}{}",
+                if *si_path_total { " si_path_total=true" } else { "" }
+            ),
             Method::Lwf => format!(
                 " lwf_alpha={lwf_alpha:?} lwf_temperature={lwf_temperature:?}"
             ),

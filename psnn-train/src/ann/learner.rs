@@ -267,7 +267,9 @@ impl AnnLearner {
                     loss += ewc_penalty(&self.ewc, self.cfg.ewc_lambda, &self.trunk, &mut g_trunk);
                 }
                 if let Some(si) = &self.si {
-                    ce_grad.clone_from(&g_trunk);
+                    if !self.cfg.si_path_total {
+                        ce_grad.clone_from(&g_trunk);
+                    }
                     before.clone_from(&self.trunk);
                     loss += si.penalty(self.cfg.si_c, &self.trunk, &mut g_trunk);
                 }
@@ -276,7 +278,12 @@ impl AnnLearner {
                     opt.step(&mut self.heads[h], &g_heads[h]);
                 }
                 if let Some(si) = &mut self.si {
-                    si.accumulate(&ce_grad, &before, &self.trunk);
+                    let g = if self.cfg.si_path_total {
+                        &g_trunk
+                    } else {
+                        &ce_grad
+                    };
+                    si.accumulate(g, &before, &self.trunk);
                 }
                 total += loss as f64;
                 n_batches += 1;

@@ -7,6 +7,7 @@ pub mod ewc;
 pub mod gemm;
 pub mod head;
 pub mod learner;
+pub mod packed;
 pub mod si;
 #[cfg(test)]
 mod tests;

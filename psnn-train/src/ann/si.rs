@@ -1,6 +1,7 @@
 //! Synaptic intelligence (Zenke et al. 2017): each weight's importance is the path integral of
-//! `−g·Δθ` along the training trajectory of a task (g = gradient of the task loss alone), normalised
-//! by the task's total squared displacement plus a damping ξ, and accumulated over tasks.
+//! `−g·Δθ` along the training trajectory of a task (g = gradient of the task loss alone, as Zenke et
+//! al.; or of the total loss with `si_path_total`, as van de Ven's implementation), normalised by the
+//! task's total squared displacement plus a damping ξ, and accumulated over tasks.
 
 /// Running SI state over the trunk.
 #[derive(Clone, Debug, PartialEq)]

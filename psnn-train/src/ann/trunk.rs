@@ -8,7 +8,8 @@
 //! is spare), and all buffers are reused across batches.
 //! Activations are stored time-major (row `t·B + b`) so every per-step block is contiguous.
 
-use super::gemm::{gemm, gemm_par_cols, gemm_par_rows, Op};
+use super::gemm::{gemm_par_cols, gemm_par_rows, Op};
+use super::packed::PackedRhs;
 use crate::data::SpikeTrain;
 use rand::{Rng, RngExt};
 
@@ -130,7 +131,7 @@ fn halves_ref(buf: &[f32], block: usize, split: usize) -> (Vec<&[f32]>, Vec<&[f3
 fn lstm_forward_rows(
     rows: usize,
     hd: usize,
-    wh: &[f32],
+    wh: &PackedRhs,
     bias: &[f32],
     mut z: Vec<&mut [f32]>,
     mut c: Vec<&mut [f32]>,
@@ -145,7 +146,7 @@ fn lstm_forward_rows(
         let z = &mut *z[step];
         let (hp, hn) = h.split_at_mut(step + 1);
         let (h_prev, h_next) = (&*hp[step], &mut *hn[0]);
-        gemm(rows, g, hd, 1.0, h_prev, Op::N, wh, Op::N, 1.0, z);
+        wh.mul(rows, h_prev, 1.0, z);
         let (cp, cn) = c.split_at_mut(step + 1);
         let (c_prev, c_next) = (&*cp[step], &mut *cn[0]);
         let tc = &mut *tc[step];
@@ -183,7 +184,7 @@ fn lstm_forward_rows(
 fn lstm_backward_rows(
     rows: usize,
     hd: usize,
-    wh: &[f32],
+    wh_t: &PackedRhs,
     gates: &[&[f32]],
     mut dz: Vec<&mut [f32]>,
     c: &[&[f32]],
@@ -213,7 +214,7 @@ fn lstm_backward_rows(
             }
         }
         if step > 0 {
-            gemm(rows, hd, g, 1.0, dz, Op::N, wh, Op::T, 0.0, dh);
+            wh_t.mul(rows, dz, 0.0, dh);
         }
     }
 }
@@ -241,6 +242,9 @@ pub struct TrunkCache {
     dh1: Vec<f32>,
     dh: Vec<f32>,
     dc: Vec<f32>,
+    /// `W_h` packed for the forward steps, `W_hᵀ` for the backward steps (once per pass).
+    wh: PackedRhs,
+    wh_t: PackedRhs,
     /// Split the recurrence into two row groups: `None` = when the pool has a spare thread.
     split_rows: Option<bool>,
 }
@@ -356,6 +360,8 @@ impl TrunkCache {
         );
         self.c[..b * hd].fill(0.0);
         self.h[..b * hd].fill(0.0);
+        self.wh.pack(hd, g, wh, Op::N);
+        let wh = &self.wh;
         // The recurrence of different samples is independent: with a spare thread, two row groups
         // run side by side through all steps (each row is computed exactly as in the whole-batch
         // product, so the choice never changes the result).
@@ -444,7 +450,8 @@ impl TrunkCache {
         resize(&mut self.dc, bh);
         self.dh.copy_from_slice(&d_last[..bh]);
         self.dc.fill(0.0);
-        let wh = &w[s.o_wh()..s.o_b()];
+        self.wh_t.pack(g, hd, &w[s.o_wh()..s.o_b()], Op::T);
+        let wh_t = &self.wh_t;
         let split = self.group_split(b);
         let (gt0, gt1) = halves_ref(&self.gates[..rows * g], b * g, split * g);
         let (dz0, dz1) = halves(&mut self.dz[..rows * g], b * g, split * g);
@@ -455,8 +462,8 @@ impl TrunkCache {
         let (r0, r1) = (split, b - split);
         both(
             split > 0,
-            || lstm_backward_rows(r0, hd, wh, &gt0, dz0, &c0, &tc0, dh0, dc0),
-            || lstm_backward_rows(r1, hd, wh, &gt1, dz1, &c1, &tc1, dh1, dc1),
+            || lstm_backward_rows(r0, hd, wh_t, &gt0, dz0, &c0, &tc0, dh0, dc0),
+            || lstm_backward_rows(r1, hd, wh_t, &gt1, dz1, &c1, &tc1, dh1, dc1),
         );
     }
 }

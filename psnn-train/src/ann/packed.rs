@@ -1,0 +1,331 @@
+//! The LSTM's recurrent product `C = A·B + β·C` with `B` packed once and reused by every step.
+//!
+//! Each of the 150 steps of a batch multiplies a few rows (`B × H`) by the same `W_h` (or `W_hᵀ`
+//! backward). `matrixmultiply` repacks both operands on every call, and for these small-`m` products
+//! repacking `W_h` cost about a fifth of the trunk's time. Here `W_h` is packed once per pass into
+//! column panels of 16, and an AVX2 + FMA micro-kernel (runtime dispatch through `pulp`, so this
+//! crate stays free of `unsafe`) reads the panels directly.
+//!
+//! The kernel is **bit-identical** to [`super::gemm::gemm`]: on CPUs with AVX2 and FMA,
+//! `matrixmultiply` computes each element as a fused multiply-add chain over `k` in order, in blocks
+//! of [`KC`], each block added to `C` once; this kernel does the same. Without AVX2 + FMA (where
+//! `matrixmultiply` does not fuse) the product falls back to [`super::gemm::gemm`] itself. The one
+//! difference is the sign of an exact zero when both `C` and the block sum are −0.
+
+use super::gemm::{gemm, Op};
+
+/// Columns per packed panel: two 8-lane AVX2 vectors.
+const PANEL: usize = 16;
+/// Rows per micro-tile (20-row batches and their 10-row halves tile exactly).
+const MR: usize = 5;
+/// `matrixmultiply`'s k-block for f32 (`S_KC`). Using the same blocking keeps the bits identical;
+/// `packed_product_is_bit_identical_to_gemm` checks it with `k` > `KC`.
+const KC: usize = 256;
+
+#[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+type Isa = pulp::x86::V3;
+
+/// AVX2 + FMA, detected exactly as `matrixmultiply` selects its fused kernel.
+#[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+fn detect() -> Option<Isa> {
+    if std::arch::is_x86_feature_detected!("fma") && std::arch::is_x86_feature_detected!("avx2") {
+        Isa::try_new()
+    } else {
+        None
+    }
+}
+
+/// Other architectures: always the `gemm` fallback.
+#[cfg(not(any(target_arch = "x86", target_arch = "x86_64")))]
+#[derive(Clone, Copy, Debug)]
+enum Isa {}
+
+#[cfg(not(any(target_arch = "x86", target_arch = "x86_64")))]
+fn detect() -> Option<Isa> {
+    None
+}
+
+/// A right-hand operand `op(B)` (`k × n`) packed for repeated products.
+#[derive(Clone, Debug)]
+pub struct PackedRhs {
+    k: usize,
+    n: usize,
+    simd: Option<Isa>,
+    /// Panel-major (`[panel][k][PANEL]`, zero-padded) with the kernel; row-major `k × n` without.
+    buf: Vec<f32>,
+}
+
+impl Default for PackedRhs {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl PackedRhs {
+    /// An empty operand; the kernel is chosen for this CPU.
+    pub fn new() -> Self {
+        Self {
+            k: 0,
+            n: 0,
+            simd: detect(),
+            buf: Vec::new(),
+        }
+    }
+
+    /// The same, always taking the `gemm` fallback (for tests).
+    #[cfg(test)]
+    fn fallback() -> Self {
+        Self {
+            simd: None,
+            ..Self::new()
+        }
+    }
+
+    /// Pack `op(B)` (`k × n`): `B` is stored row-major `k × n` (`Op::N`) or `n × k` (`Op::T`).
+    /// Reuses the buffer.
+    pub fn pack(&mut self, k: usize, n: usize, b: &[f32], op_b: Op) {
+        assert!(b.len() >= k * n, "packed operand too short");
+        self.k = k;
+        self.n = n;
+        let at = |kk: usize, j: usize| match op_b {
+            Op::N => b[kk * n + j],
+            Op::T => b[j * k + kk],
+        };
+        self.buf.clear();
+        if self.simd.is_some() {
+            for p in 0..n.div_ceil(PANEL) {
+                for kk in 0..k {
+                    self.buf.extend((p * PANEL..(p + 1) * PANEL).map(|j| {
+                        if j < n {
+                            at(kk, j)
+                        } else {
+                            0.0
+                        }
+                    }));
+                }
+            }
+        } else {
+            for kk in 0..k {
+                self.buf.extend((0..n).map(|j| at(kk, j)));
+            }
+        }
+    }
+
+    /// `C[m×n] = A·op(B) + β·C` with `A` row-major `m × k`. `C` is not read when `β = 0`.
+    pub fn mul(&self, m: usize, a: &[f32], beta: f32, c: &mut [f32]) {
+        let (k, n) = (self.k, self.n);
+        if m == 0 || n == 0 {
+            return;
+        }
+        assert!(
+            a.len() >= m * k && c.len() >= m * n,
+            "packed product shapes"
+        );
+        match self.simd {
+            #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+            Some(simd) => pulp::Simd::vectorize(
+                simd,
+                Kernel {
+                    m,
+                    n,
+                    k,
+                    a,
+                    b: &self.buf,
+                    beta,
+                    c,
+                },
+            ),
+            #[allow(unreachable_patterns)]
+            _ => gemm(m, n, k, 1.0, a, Op::N, &self.buf, Op::N, beta, c),
+        }
+    }
+}
+
+/// One product, run inside the target-feature context.
+struct Kernel<'a> {
+    m: usize,
+    n: usize,
+    k: usize,
+    a: &'a [f32],
+    b: &'a [f32],
+    beta: f32,
+    c: &'a mut [f32],
+}
+
+impl pulp::WithSimd for Kernel<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, simd: S) {
+        let Kernel {
+            m,
+            n,
+            k,
+            a,
+            b,
+            beta,
+            c,
+        } = self;
+        assert_eq!(S::F32_LANES * 2, PANEL, "kernel written for 8-lane vectors");
+        for k0 in (0..k).step_by(KC) {
+            let k1 = (k0 + KC).min(k);
+            // The first block applies β; later blocks add to what is there, as matrixmultiply.
+            let beta = if k0 == 0 { beta } else { 1.0 };
+            for p in 0..n.div_ceil(PANEL) {
+                let panel = &b[(p * k + k0) * PANEL..(p * k + k1) * PANEL];
+                let (j0, cols) = (p * PANEL, PANEL.min(n - p * PANEL));
+                let t = Tile {
+                    a,
+                    lda: k,
+                    k0,
+                    panel,
+                    beta,
+                    ldc: n,
+                    j0,
+                    cols,
+                };
+                let mut i = 0;
+                while i + MR <= m {
+                    t.run::<S, MR>(simd, i, c);
+                    i += MR;
+                }
+                match m - i {
+                    0 => {}
+                    1 => t.run::<S, 1>(simd, i, c),
+                    2 => t.run::<S, 2>(simd, i, c),
+                    3 => t.run::<S, 3>(simd, i, c),
+                    _ => t.run::<S, 4>(simd, i, c),
+                }
+            }
+        }
+    }
+}
+
+/// One k-block of one column panel.
+struct Tile<'a> {
+    a: &'a [f32],
+    lda: usize,
+    k0: usize,
+    panel: &'a [f32],
+    beta: f32,
+    ldc: usize,
+    j0: usize,
+    cols: usize,
+}
+
+impl Tile<'_> {
+    /// Rows `i0..i0 + R`: `R × 16` accumulators in registers, one fused multiply-add chain each.
+    #[inline(always)]
+    fn run<S: pulp::Simd, const R: usize>(&self, simd: S, i0: usize, c: &mut [f32]) {
+        let len = self.panel.len() / PANEL;
+        let rows: [&[f32]; R] = core::array::from_fn(|r| {
+            let s = (i0 + r) * self.lda + self.k0;
+            &self.a[s..s + len]
+        });
+        let zero = simd.splat_f32s(0.0);
+        let mut acc = [[zero; 2]; R];
+        for (kk, brow) in self.panel.chunks_exact(PANEL).enumerate() {
+            let (bv, _) = S::as_simd_f32s(brow);
+            let (b0, b1) = (bv[0], bv[1]);
+            for r in 0..R {
+                let av = simd.splat_f32s(rows[r][kk]);
+                acc[r][0] = simd.mul_add_f32s(av, b0, acc[r][0]);
+                acc[r][1] = simd.mul_add_f32s(av, b1, acc[r][1]);
+            }
+        }
+        for (r, acc) in acc.iter().enumerate() {
+            let mut sum = [0.0f32; PANEL];
+            let (sv, _) = S::as_mut_simd_f32s(&mut sum);
+            sv[0] = acc[0];
+            sv[1] = acc[1];
+            let s = (i0 + r) * self.ldc + self.j0;
+            let out = &mut c[s..s + self.cols];
+            if self.beta == 0.0 {
+                // matrixmultiply adds the sum to a zero register: −0 becomes +0.
+                for (o, &x) in out.iter_mut().zip(&sum) {
+                    *o = x + 0.0;
+                }
+            } else {
+                for (o, &x) in out.iter_mut().zip(&sum) {
+                    *o = *o * self.beta + x;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pseudo(n: usize, s: u32) -> Vec<f32> {
+        (0..n)
+            .map(|i| {
+                (((i as u32).wrapping_mul(2654435761).wrapping_add(s) >> 8) % 1000) as f32 / 500.0
+                    - 1.0
+            })
+            .collect()
+    }
+
+    #[test]
+    fn packed_product_is_bit_identical_to_gemm() {
+        // The trunk's shapes (forward 20/10 rows × 512 × 128, backward × 128 × 512 through Wᵀ, so
+        // two k-blocks), odd shapes with partial tiles and panels, and β ∈ {0, 1, 0.5}.
+        let shapes = [
+            (20, 512, 128, Op::N, 1.0),
+            (10, 512, 128, Op::N, 1.0),
+            (20, 128, 512, Op::T, 0.0),
+            (10, 128, 512, Op::T, 0.0),
+            (7, 37, 300, Op::N, 1.0),
+            (3, 5, 600, Op::T, 0.5),
+            (1, 16, 1, Op::N, 0.0),
+            (50, 512, 128, Op::N, 1.0),
+        ];
+        #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+        if std::arch::is_x86_feature_detected!("fma") && std::arch::is_x86_feature_detected!("avx2")
+        {
+            assert!(
+                PackedRhs::new().simd.is_some(),
+                "the kernel must run where it can"
+            );
+        }
+        for (i, &(m, n, k, op, beta)) in shapes.iter().enumerate() {
+            let a = pseudo(m * k, 10 + i as u32);
+            let b = pseudo(k * n, 20 + i as u32);
+            let c0 = pseudo(m * n, 30 + i as u32);
+            let mut want = c0.clone();
+            gemm(m, n, k, 1.0, &a, Op::N, &b, op, beta, &mut want);
+            for mut packed in [PackedRhs::new(), PackedRhs::fallback()] {
+                packed.pack(k, n, &b, op);
+                let mut got = if beta == 0.0 {
+                    vec![f32::NAN; m * n] // β = 0 must not read C
+                } else {
+                    c0.clone()
+                };
+                packed.mul(m, &a, beta, &mut got);
+                let same = want
+                    .iter()
+                    .zip(&got)
+                    .all(|(x, y)| x.to_bits() == y.to_bits());
+                assert!(
+                    same,
+                    "shape {i} ({m}×{n}×{k}, simd {})",
+                    packed.simd.is_some()
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn repacking_reuses_the_buffer_for_a_new_shape() {
+        let mut packed = PackedRhs::new();
+        packed.pack(64, 48, &pseudo(64 * 48, 1), Op::N);
+        let b = pseudo(9 * 21, 2);
+        packed.pack(9, 21, &b, Op::N);
+        let a = pseudo(4 * 9, 3);
+        let (mut got, mut want) = (vec![0.0; 4 * 21], vec![0.0; 4 * 21]);
+        packed.mul(4, &a, 0.0, &mut got);
+        gemm(4, 21, 9, 1.0, &a, Op::N, &b, Op::N, 0.0, &mut want);
+        assert_eq!(got, want);
+    }
+}
