@@ -3,45 +3,57 @@
 //! Each of the 150 steps of a batch multiplies a few rows (`B × H`) by the same `W_h` (or `W_hᵀ`
 //! backward). `matrixmultiply` repacks both operands on every call, and for these small-`m` products
 //! repacking `W_h` cost about a fifth of the trunk's time. Here `W_h` is packed once per pass into
-//! column panels of 16, and an AVX2 + FMA micro-kernel (runtime dispatch through `pulp`, so this
-//! crate stays free of `unsafe`) reads the panels directly.
+//! column panels of two vectors, and a micro-kernel (AVX-512, or AVX2 + FMA, dispatched at run time
+//! through `pulp`, so this crate stays free of `unsafe`) reads the panels directly.
 //!
-//! The kernel is **bit-identical** to [`super::gemm::gemm`]: on CPUs with AVX2 and FMA,
-//! `matrixmultiply` computes each element as a fused multiply-add chain over `k` in order, in blocks
-//! of [`KC`], each block added to `C` once; this kernel does the same. Without AVX2 + FMA (where
-//! `matrixmultiply` does not fuse) the product falls back to [`super::gemm::gemm`] itself. The one
-//! difference is the sign of an exact zero when both `C` and the block sum are −0.
+//! The kernel is **bit-identical** to [`super::gemm::gemm`]. Where `matrixmultiply` has a fused kernel
+//! (AVX2 + FMA or AVX-512), it computes each element as one fused multiply-add chain over `k` in
+//! order, in blocks of [`KC`], each block added to `C` once. This kernel does the same, and the vector
+//! width does not enter. Without AVX2 + FMA (where `matrixmultiply` does not fuse) the product falls
+//! back to [`super::gemm::gemm`] itself. The one difference is the sign of an exact zero when the
+//! block sum is −0.
 
 use super::gemm::{gemm, Op};
 
-/// Columns per packed panel: two 8-lane AVX2 vectors.
-const PANEL: usize = 16;
 /// Rows per micro-tile (20-row batches and their 10-row halves tile exactly).
 const MR: usize = 5;
 /// `matrixmultiply`'s k-block for f32 (`S_KC`). Using the same blocking keeps the bits identical;
 /// `packed_product_is_bit_identical_to_gemm` checks it with `k` > `KC`.
 const KC: usize = 256;
+/// The widest panel: two 16-lane AVX-512 vectors.
+const MAX_PANEL: usize = 32;
 
-#[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
-type Isa = pulp::x86::V3;
+/// The instruction sets the kernel runs on (none outside x86).
+#[derive(Clone, Copy, Debug)]
+enum Isa {
+    #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+    Avx2(pulp::x86::V3),
+    #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+    Avx512(pulp::x86::V4),
+}
 
-/// AVX2 + FMA, detected exactly as `matrixmultiply` selects its fused kernel.
-#[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
-fn detect() -> Option<Isa> {
-    if std::arch::is_x86_feature_detected!("fma") && std::arch::is_x86_feature_detected!("avx2") {
-        Isa::try_new()
-    } else {
-        None
+impl Isa {
+    /// Columns per packed panel: two vectors.
+    fn panel(self) -> usize {
+        match self {
+            #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+            Isa::Avx2(_) => 16,
+            #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+            Isa::Avx512(_) => 32,
+        }
     }
 }
 
-/// Other architectures: always the `gemm` fallback.
-#[cfg(not(any(target_arch = "x86", target_arch = "x86_64")))]
-#[derive(Clone, Copy, Debug)]
-enum Isa {}
-
-#[cfg(not(any(target_arch = "x86", target_arch = "x86_64")))]
+/// A fused kernel wherever `matrixmultiply` has one (AVX2 + FMA, detected exactly as it selects its
+/// fused kernel), AVX-512 when the CPU has it.
 fn detect() -> Option<Isa> {
+    #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+    if std::arch::is_x86_feature_detected!("fma") && std::arch::is_x86_feature_detected!("avx2") {
+        if let Some(v4) = pulp::x86::V4::try_new() {
+            return Some(Isa::Avx512(v4));
+        }
+        return pulp::x86::V3::try_new().map(Isa::Avx2);
+    }
     None
 }
 
@@ -51,7 +63,7 @@ pub struct PackedRhs {
     k: usize,
     n: usize,
     simd: Option<Isa>,
-    /// Panel-major (`[panel][k][PANEL]`, zero-padded) with the kernel; row-major `k × n` without.
+    /// Panel-major (`[panel][k][width]`, zero-padded) with the kernel; row-major `k × n` without.
     buf: Vec<f32>,
 }
 
@@ -72,11 +84,11 @@ impl PackedRhs {
         }
     }
 
-    /// The same, always taking the `gemm` fallback (for tests).
+    /// The same on a given instruction set, or always taking the `gemm` fallback (for tests).
     #[cfg(test)]
-    fn fallback() -> Self {
+    fn with_isa(simd: Option<Isa>) -> Self {
         Self {
-            simd: None,
+            simd,
             ..Self::new()
         }
     }
@@ -92,16 +104,13 @@ impl PackedRhs {
             Op::T => b[j * k + kk],
         };
         self.buf.clear();
-        if self.simd.is_some() {
-            for p in 0..n.div_ceil(PANEL) {
+        if let Some(isa) = self.simd {
+            let w = isa.panel();
+            for p in 0..n.div_ceil(w) {
                 for kk in 0..k {
-                    self.buf.extend((p * PANEL..(p + 1) * PANEL).map(|j| {
-                        if j < n {
-                            at(kk, j)
-                        } else {
-                            0.0
-                        }
-                    }));
+                    let cols = p * w..(p + 1) * w;
+                    self.buf
+                        .extend(cols.map(|j| if j < n { at(kk, j) } else { 0.0 }));
                 }
             }
         } else {
@@ -121,33 +130,40 @@ impl PackedRhs {
             a.len() >= m * k && c.len() >= m * n,
             "packed product shapes"
         );
-        match self.simd {
-            #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
-            Some(simd) => pulp::Simd::vectorize(
-                simd,
-                Kernel {
-                    m,
-                    n,
-                    k,
-                    a,
-                    b: &self.buf,
-                    beta,
-                    c,
-                },
-            ),
-            #[allow(unreachable_patterns)]
-            _ => gemm(m, n, k, 1.0, a, Op::N, &self.buf, Op::N, beta, c),
+        #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+        if let Some(isa) = self.simd {
+            let kernel = Kernel {
+                m,
+                n,
+                k,
+                a,
+                b: &self.buf,
+                width: isa.panel(),
+                beta,
+                c,
+            };
+            match isa {
+                Isa::Avx2(simd) => pulp::Simd::vectorize(simd, kernel),
+                Isa::Avx512(simd) => pulp::Simd::vectorize(simd, kernel),
+            }
+            return;
         }
+        gemm(m, n, k, 1.0, a, Op::N, &self.buf, Op::N, beta, c);
     }
 }
 
 /// One product, run inside the target-feature context.
+#[cfg_attr(
+    not(any(target_arch = "x86", target_arch = "x86_64")),
+    allow(dead_code)
+)]
 struct Kernel<'a> {
     m: usize,
     n: usize,
     k: usize,
     a: &'a [f32],
     b: &'a [f32],
+    width: usize,
     beta: f32,
     c: &'a mut [f32],
 }
@@ -163,26 +179,26 @@ impl pulp::WithSimd for Kernel<'_> {
             k,
             a,
             b,
+            width,
             beta,
             c,
         } = self;
-        assert_eq!(S::F32_LANES * 2, PANEL, "kernel written for 8-lane vectors");
+        assert_eq!(S::F32_LANES * 2, width, "a panel is two vectors");
         for k0 in (0..k).step_by(KC) {
             let k1 = (k0 + KC).min(k);
             // The first block applies β; later blocks add to what is there, as matrixmultiply.
             let beta = if k0 == 0 { beta } else { 1.0 };
-            for p in 0..n.div_ceil(PANEL) {
-                let panel = &b[(p * k + k0) * PANEL..(p * k + k1) * PANEL];
-                let (j0, cols) = (p * PANEL, PANEL.min(n - p * PANEL));
+            for p in 0..n.div_ceil(width) {
                 let t = Tile {
                     a,
                     lda: k,
                     k0,
-                    panel,
+                    width,
+                    panel: &b[(p * k + k0) * width..(p * k + k1) * width],
                     beta,
                     ldc: n,
-                    j0,
-                    cols,
+                    j0: p * width,
+                    cols: width.min(n - p * width),
                 };
                 let mut i = 0;
                 while i + MR <= m {
@@ -202,10 +218,15 @@ impl pulp::WithSimd for Kernel<'_> {
 }
 
 /// One k-block of one column panel.
+#[cfg_attr(
+    not(any(target_arch = "x86", target_arch = "x86_64")),
+    allow(dead_code)
+)]
 struct Tile<'a> {
     a: &'a [f32],
     lda: usize,
     k0: usize,
+    width: usize,
     panel: &'a [f32],
     beta: f32,
     ldc: usize,
@@ -214,17 +235,17 @@ struct Tile<'a> {
 }
 
 impl Tile<'_> {
-    /// Rows `i0..i0 + R`: `R × 16` accumulators in registers, one fused multiply-add chain each.
+    /// Rows `i0..i0 + R`: `R × width` accumulators in registers, one fused multiply-add chain each.
     #[inline(always)]
     fn run<S: pulp::Simd, const R: usize>(&self, simd: S, i0: usize, c: &mut [f32]) {
-        let len = self.panel.len() / PANEL;
+        let len = self.panel.len() / self.width;
         let rows: [&[f32]; R] = core::array::from_fn(|r| {
             let s = (i0 + r) * self.lda + self.k0;
             &self.a[s..s + len]
         });
         let zero = simd.splat_f32s(0.0);
         let mut acc = [[zero; 2]; R];
-        for (kk, brow) in self.panel.chunks_exact(PANEL).enumerate() {
+        for (kk, brow) in self.panel.chunks_exact(self.width).enumerate() {
             let (bv, _) = S::as_simd_f32s(brow);
             let (b0, b1) = (bv[0], bv[1]);
             for r in 0..R {
@@ -234,14 +255,15 @@ impl Tile<'_> {
             }
         }
         for (r, acc) in acc.iter().enumerate() {
-            let mut sum = [0.0f32; PANEL];
-            let (sv, _) = S::as_mut_simd_f32s(&mut sum);
+            let mut sum = [0.0f32; MAX_PANEL];
+            let (sv, _) = S::as_mut_simd_f32s(&mut sum[..self.width]);
             sv[0] = acc[0];
             sv[1] = acc[1];
             let s = (i0 + r) * self.ldc + self.j0;
             let out = &mut c[s..s + self.cols];
             if self.beta == 0.0 {
-                // matrixmultiply adds the sum to a zero register: −0 becomes +0.
+                // The AVX2 sgemm adds the sum to a zero register (−0 becomes +0); its AVX-512
+                // kernel multiplies by α = 1 (−0 stays). This follows the AVX2 one.
                 for (o, &x) in out.iter_mut().zip(&sum) {
                     *o = x + 0.0;
                 }
@@ -281,13 +303,14 @@ mod tests {
             (1, 16, 1, Op::N, 0.0),
             (50, 512, 128, Op::N, 1.0),
         ];
+        #[allow(unused_mut)]
+        let mut isas = vec![None];
         #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
         if std::arch::is_x86_feature_detected!("fma") && std::arch::is_x86_feature_detected!("avx2")
         {
-            assert!(
-                PackedRhs::new().simd.is_some(),
-                "the kernel must run where it can"
-            );
+            assert!(detect().is_some(), "the kernel must run where it can");
+            isas.extend(pulp::x86::V3::try_new().map(|v| Some(Isa::Avx2(v))));
+            isas.extend(pulp::x86::V4::try_new().map(|v| Some(Isa::Avx512(v))));
         }
         for (i, &(m, n, k, op, beta)) in shapes.iter().enumerate() {
             let a = pseudo(m * k, 10 + i as u32);
@@ -295,7 +318,8 @@ mod tests {
             let c0 = pseudo(m * n, 30 + i as u32);
             let mut want = c0.clone();
             gemm(m, n, k, 1.0, &a, Op::N, &b, op, beta, &mut want);
-            for mut packed in [PackedRhs::new(), PackedRhs::fallback()] {
+            for &isa in &isas {
+                let mut packed = PackedRhs::with_isa(isa);
                 packed.pack(k, n, &b, op);
                 let mut got = if beta == 0.0 {
                     vec![f32::NAN; m * n] // β = 0 must not read C
@@ -307,11 +331,7 @@ mod tests {
                     .iter()
                     .zip(&got)
                     .all(|(x, y)| x.to_bits() == y.to_bits());
-                assert!(
-                    same,
-                    "shape {i} ({m}×{n}×{k}, simd {})",
-                    packed.simd.is_some()
-                );
+                assert!(same, "shape {i} ({m}×{n}×{k}, {isa:?})");
             }
         }
     }
