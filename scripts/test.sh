@@ -39,7 +39,8 @@ echo "== firmware under qemu-system-arm: bit-identical to host psnn-core (M4F f3
 (cd firmware && cargo fmt -- --check)
 (cd firmware && env -u RUSTFLAGS cargo clippy --release -- -D warnings)
 (cd firmware && env -u RUSTFLAGS cargo clippy --release --target thumbv6m-none-eabi -- -D warnings)
-cargo test -p psnn-tests --test firmware_qemu -- --ignored
+# `--workspace`, as in the host tests above, so that their build can be reused.
+cargo test --workspace --test firmware_qemu -- --ignored
 
 # The criterion bench (tests/benches/core.rs) is type-checked by clippy --all-targets above;
 # run it with: cargo bench -p psnn-tests --bench core
