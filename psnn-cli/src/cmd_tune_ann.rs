@@ -64,7 +64,7 @@ fn knob(m: Method) -> (&'static str, Vec<f32>) {
         Method::Ewc => ("ewc_lambda", vec![1e2, 1e3, 1e4, 1e5]),
         Method::Si => ("si_c", vec![0.1, 1.0, 10.0, 100.0]),
         Method::Lwf => ("lwf_alpha", vec![0.3, 1.0, 3.0, 10.0]),
-        Method::Vcl => ("vcl_logvar_init", vec![-6.0, -9.0, -12.0]),
+        Method::Vcl => ("vcl_logvar_init", vec![-6.0, -8.0, -10.0, -12.0]),
         Method::Naive | Method::Joint => ("none", vec![0.0]),
     }
 }

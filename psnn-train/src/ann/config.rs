@@ -107,7 +107,7 @@ impl Default for AnnConfig {
             lwf_temperature: 2.0,
             vcl_train_samples: 1,
             vcl_test_samples: 10,
-            vcl_logvar_init: -10.0,
+            vcl_logvar_init: -8.0,
             vcl_prior_var: 1.0,
         }
     }
