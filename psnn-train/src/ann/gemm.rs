@@ -1,6 +1,6 @@
 //! Dense products for the ANN baselines: `C = α·op(A)·op(B) + β·C` on row-major f32 slices.
 //!
-//! The kernel is `matrixmultiply`'s sgemm (runtime AVX2/FMA dispatch) reached through `ndarray`'s safe
+//! The kernel is `matrixmultiply`'s sgemm (runtime AVX-512 / AVX2 + FMA dispatch) reached through `ndarray`'s safe
 //! `general_mat_mul`, so this crate stays free of `unsafe`. The kernel is single-threaded and its
 //! k-loop order does not depend on m or n, so splitting a product by rows or columns (as
 //! [`gemm_par_rows`] does with a fixed number of pieces) gives bit-identical results on any thread count.
@@ -140,7 +140,7 @@ pub fn gemm_par_cols(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     fn naive(m: usize, n: usize, k: usize, a: &[f32], ta: Op, b: &[f32], tb: Op) -> Vec<f32> {
@@ -167,7 +167,8 @@ mod tests {
         c
     }
 
-    fn pseudo(n: usize, s: u32) -> Vec<f32> {
+    /// Deterministic test operands in [−1, 1).
+    pub(crate) fn pseudo(n: usize, s: u32) -> Vec<f32> {
         (0..n)
             .map(|i| {
                 (((i as u32).wrapping_mul(2654435761).wrapping_add(s) >> 8) % 1000) as f32 / 500.0

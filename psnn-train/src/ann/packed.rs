@@ -279,15 +279,7 @@ impl Tile<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn pseudo(n: usize, s: u32) -> Vec<f32> {
-        (0..n)
-            .map(|i| {
-                (((i as u32).wrapping_mul(2654435761).wrapping_add(s) >> 8) % 1000) as f32 / 500.0
-                    - 1.0
-            })
-            .collect()
-    }
+    use crate::ann::gemm::tests::pseudo;
 
     #[test]
     fn packed_product_is_bit_identical_to_gemm() {

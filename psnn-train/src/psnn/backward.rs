@@ -100,7 +100,7 @@ pub fn cross_entropy(counts: &[u32], label: usize, lambda: f32) -> (f32, Vec<f32
 }
 
 /// `out[t·n_in + j] = Σ_i rows[j·n + i] · g[t·n + i]` (+ `out` when `accumulate`) for the steps
-/// `steps`: the input gradient `G·Wᵀ` as one sgemm (matrixmultiply, runtime AVX2/FMA dispatch; its
+/// `steps`: the input gradient `G·Wᵀ` as one sgemm (matrixmultiply, runtime AVX-512 / AVX2 + FMA dispatch; its
 /// summation order depends only on the shapes, so it is deterministic for any thread count). Rows of
 /// steps outside the range are left untouched.
 fn input_grad(
