@@ -9,7 +9,12 @@ each window's replay). Time per step is an estimate: instructions × CPI / f, wi
 ALU, zero-wait-state flash or ART cache) and a pessimistic CPI = 1.5 (flash wait states, load-use stalls)
 at 168 MHz.
 
-Usage: python3 footprint.py [ASSETS_DIR] [--markdown]
+Usage: python3 footprint.py [ASSETS_DIR] [--markdown] [--profile[=N]]
+
+With --profile the plugin also records how often each instruction ran inside the measured regions, and for each
+build the script prints where they went: the N (default 25) costliest source lines (innermost inlined location,
+from the ELF's debug info via addr2line) and the out-of-line functions (from nm), as shares of all measured
+instructions of that build (both modes, every window).
 """
 import os
 import re
@@ -47,7 +52,53 @@ def symbol(elf, name):
     raise SystemExit(f"{elf}: no symbol {name}")
 
 
+def profile(elf, hist, top):
+    """Print the costliest source lines and functions of a PC histogram ("0xADDR COUNT" lines)."""
+    counts = {}
+    with open(hist) as f:
+        for line in f:
+            a, c = line.split()
+            counts[int(a, 16)] = int(c)
+    total = sum(counts.values()) or 1
+    # Out-of-line functions: nm's sized text symbols.
+    syms = []
+    for line in run(["arm-none-eabi-nm", "-S", "--size-sort", "-C", elf]).stdout.splitlines():
+        parts = line.split(maxsplit=3)
+        if len(parts) == 4 and parts[2] in "tTwW":
+            syms.append((int(parts[0], 16) & ~1, int(parts[1], 16), parts[3]))
+    per_fn = {}
+    for a, c in counts.items():
+        name = next((n for s0, sz, n in syms if s0 <= a < s0 + sz), "?")
+        per_fn[name] = per_fn.get(name, 0) + c
+    # Innermost inlined source location per address.
+    addrs = sorted(counts)
+    out = run(["arm-none-eabi-addr2line", "-e", elf, "-i", "-f", "-C", "-a"] + [hex(a) for a in addrs]).stdout
+    loc, cur, lines = {}, None, []
+    for line in out.splitlines() + ["0x0"]:
+        if line.startswith("0x"):
+            if cur is not None and len(lines) >= 2:
+                # (function, file:line) pairs, innermost first.
+                loc[cur] = f"{lines[1].split(' (discriminator')[0]} {lines[0][:60]}"
+            cur, lines = int(line, 16), []
+        else:
+            lines.append(line)
+    per_line = {}
+    for a, c in counts.items():
+        k = loc.get(a, "?")
+        k = k.split("/src/", 1)[-1] if "/src/" in k else k
+        per_line[k] = per_line.get(k, 0) + c
+    print(f"  {total:,} instructions in the measured regions")
+    print("  by function (out of line):")
+    for n, c in sorted(per_fn.items(), key=lambda x: -x[1])[:top]:
+        print(f"    {100*c/total:5.1f} %  {c:>11,}  {n}")
+    print("  by source line (innermost inlined location):")
+    for n, c in sorted(per_line.items(), key=lambda x: -x[1])[:top]:
+        print(f"    {100*c/total:5.1f} %  {c:>11,}  {n}")
+
+
 def main():
+    prof = [a for a in sys.argv[1:] if a.startswith("--profile")]
+    top = int(prof[0].split("=", 1)[1]) if prof and "=" in prof[0] else 25
     args = [a for a in sys.argv[1:] if not a.startswith("--")]
     assets = os.path.abspath(args[0] if args else os.path.join(HERE, "assets"))
     plugin = os.path.join(HERE, "target", "libinsn_count.so")
@@ -68,7 +119,8 @@ def main():
         b, e = symbol(elf, "psnn_mark_begin"), symbol(elf, "psnn_mark_end")
         qemu = ["timeout", "600", "qemu-system-arm", "-machine", machine[0], "-cpu", machine[1], "-nographic",
                 "-monitor", "none", "-semihosting-config", "enable=on,target=native",
-                "-plugin", f"{plugin},begin={b},end={e}", "-d", "plugin", "-kernel", elf]
+                "-plugin", f"{plugin},begin={b},end={e}" + (f",hist={elf}.hist" if prof else ""),
+                "-d", "plugin", "-kernel", elf]
         p = subprocess.run(qemu, capture_output=True, text=True)
         if p.returncode != 0:
             raise SystemExit(f"{name}: firmware failed ({p.returncode}):\n{p.stdout}\n{p.stderr}")
@@ -84,6 +136,9 @@ def main():
             steps = int(steps)
             per.append((mode, int(n_in) / (steps * 156.0), (int(h1) + int(h2)) / (steps * 256.0), insns / steps))
         rows.append((name, flash, model_bytes, vec_bytes, ram_static, stack, state, per))
+        if prof:
+            print(f"{name}: where the instructions go")
+            profile(elf, f"{elf}.hist", top)
 
     md = "--markdown" in sys.argv
     print(f"assets: {assets}")

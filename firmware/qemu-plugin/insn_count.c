@@ -1,10 +1,12 @@
 /*
  * Exact instruction counts for a region of firmware under qemu-system-arm (TCG plugin API v1, QEMU 7.2).
  *
- * Usage: -plugin ./libinsn_count.so,begin=0xADDR,end=0xADDR -d plugin
+ * Usage: -plugin ./libinsn_count.so,begin=0xADDR,end=0xADDR[,hist=FILE] -d plugin
  * Every executed guest instruction adds one to a counter; each time the instruction at `begin` runs, the counter
  * is snapshot; each time `end` runs, the difference is recorded. At exit the plugin prints one line per region
  * ("region N insns K") and a summary. Addresses are those of two #[inline(never)] marker functions, found with nm.
+ * With `hist=FILE` it also writes, per guest address, how often the instruction there ran inside a region
+ * ("0xADDR COUNT" lines): `footprint.py --profile` maps them to functions and source lines.
  *
  * Debian's qemu ships no qemu-plugin.h, so the few API symbols used are declared here.
  */
@@ -41,6 +43,23 @@ static uint64_t begin_addr, end_addr, snapshot;
 static int in_region;
 static uint64_t *regions;
 static size_t n_regions, cap_regions;
+static const char *hist_path;
+
+/* One counter per translated instruction address (inside regions only); a small open-addressing table. */
+#define HIST_SLOTS (1u << 16)
+static uint64_t hist_addr[HIST_SLOTS], hist_count[HIST_SLOTS];
+
+static uint64_t *hist_slot(uint64_t va) {
+    size_t h = (size_t)((va >> 1) * 0x9E3779B1u) & (HIST_SLOTS - 1);
+    while (hist_addr[h] != 0 && hist_addr[h] != va + 1) h = (h + 1) & (HIST_SLOTS - 1);
+    hist_addr[h] = va + 1;
+    return &hist_count[h];
+}
+
+static void on_insn(unsigned int vcpu, void *u) {
+    (void)vcpu;
+    if (in_region) (*(uint64_t *)u)++;
+}
 
 static void on_begin(unsigned int vcpu, void *u) {
     (void)vcpu; (void)u;
@@ -68,6 +87,7 @@ static void tb_trans(qemu_plugin_id_t id, struct qemu_plugin_tb *tb) {
         if (va == begin_addr) qemu_plugin_register_vcpu_insn_exec_cb(insn, on_begin, QEMU_PLUGIN_CB_NO_REGS, NULL);
         if (va == end_addr) qemu_plugin_register_vcpu_insn_exec_cb(insn, on_end, QEMU_PLUGIN_CB_NO_REGS, NULL);
         qemu_plugin_register_vcpu_insn_exec_inline(insn, QEMU_PLUGIN_INLINE_ADD_U64, &total, 1);
+        if (hist_path) qemu_plugin_register_vcpu_insn_exec_cb(insn, on_insn, QEMU_PLUGIN_CB_NO_REGS, hist_slot(va));
     }
 }
 
@@ -80,6 +100,14 @@ static void at_exit(qemu_plugin_id_t id, void *u) {
     }
     snprintf(line, sizeof line, "insn_count total %llu regions %zu\n", (unsigned long long)total, n_regions);
     qemu_plugin_outs(line);
+    if (hist_path) {
+        FILE *f = fopen(hist_path, "w");
+        if (!f) return;
+        for (size_t h = 0; h < HIST_SLOTS; h++)
+            if (hist_addr[h] && hist_count[h])
+                fprintf(f, "0x%llx %llu\n", (unsigned long long)(hist_addr[h] - 1), (unsigned long long)hist_count[h]);
+        fclose(f);
+    }
 }
 
 int qemu_plugin_install(qemu_plugin_id_t id, const qemu_info_t *info, int argc, char **argv) {
@@ -89,6 +117,7 @@ int qemu_plugin_install(qemu_plugin_id_t id, const qemu_info_t *info, int argc, 
         if (strncmp(a, "arg=", 4) == 0) a += 4;
         if (strncmp(a, "begin=", 6) == 0) begin_addr = strtoull(a + 6, NULL, 0);
         else if (strncmp(a, "end=", 4) == 0) end_addr = strtoull(a + 4, NULL, 0);
+        else if (strncmp(a, "hist=", 5) == 0) hist_path = strdup(a + 5);
     }
     /* Thumb: symbol addresses carry bit 0; instruction addresses do not. */
     begin_addr &= ~1ull;

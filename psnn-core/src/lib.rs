@@ -34,4 +34,4 @@ pub use engine::{Engine, EngineError, Mode, Potential, StepError, Window};
 /// The fixed path's Q16.16 (potentials, parameters) and Q8.24 (variances, probabilities) types.
 pub use fixed::types::{I16F16, U8F24};
 pub use model::{DecodeError, EncodeError, LayerParts, Model, ModelParts, Numeric};
-pub use params::NeuronParams;
+pub use params::{NeuronParams, MAX_MAGNITUDE, MIN_SIGMA};

@@ -19,21 +19,38 @@ pub struct NeuronParams {
 }
 
 impl NeuronParams {
-    /// True when every field is finite and `tau`, `base_sigma`, `sigma_floor` are non-negative.
+    /// True when the parameters are inside the engine's numeric contract (crate docs, "Numeric
+    /// contract"): `τ ∈ [0, 1]`; `|V_th|`, `|λ|` at most [`MAX_MAGNITUDE`]; `σ₀`, `σ_floor` in
+    /// `[0, MAX_MAGNITUDE]` with at least one of them `≥ 2⁻²⁰` ([`MIN_SIGMA`]). NaN and ±∞ are outside.
     #[must_use]
     pub fn is_valid(&self) -> bool {
-        let all = [
-            self.tau,
-            self.v_th,
-            self.lambda,
-            self.base_sigma,
-            self.sigma_floor,
-        ];
-        all.iter().all(|&x| finite_bits(x))
-            && nonneg_bits(self.tau)
-            && nonneg_bits(self.base_sigma)
-            && nonneg_bits(self.sigma_floor)
+        let unit = nonneg_bits(self.tau) && magnitude_bits(self.tau) <= 1.0f32.to_bits();
+        let sigma_ok = |x: f32| nonneg_bits(x) && within_bits(x);
+        unit && within_bits(self.v_th)
+            && within_bits(self.lambda)
+            && sigma_ok(self.base_sigma)
+            && sigma_ok(self.sigma_floor)
+            && (magnitude_bits(self.base_sigma) >= MIN_SIGMA.to_bits()
+                || magnitude_bits(self.sigma_floor) >= MIN_SIGMA.to_bits())
     }
+}
+
+/// Largest magnitude of a weight, a weight variance, `V_th`, `λ`, `σ₀` and `σ_floor` in a model (2¹⁶):
+/// the numeric contract's bound (crate docs).
+pub const MAX_MAGNITUDE: f32 = 65_536.0;
+
+/// The smaller of `σ₀` and `σ_floor` may be 0, the larger must be at least `2⁻²⁰`, so that every σ² of
+/// the f32 path is a normal number `≥ 2⁻⁴⁰` (crate docs, "Numeric contract").
+pub const MIN_SIGMA: f32 = 9.536_743e-7; // 2⁻²⁰
+
+/// `|x|` as bits (NaN and ±∞ above every finite value).
+pub(crate) fn magnitude_bits(x: f32) -> u32 {
+    x.to_bits() & 0x7FFF_FFFF
+}
+
+/// `|x| ≤ MAX_MAGNITUDE` (false for NaN and ±∞).
+pub(crate) fn within_bits(x: f32) -> bool {
+    magnitude_bits(x) <= MAX_MAGNITUDE.to_bits()
 }
 
 // Bit tests instead of float comparisons, so decoding links no soft-float routine on an FPU-less core.
@@ -70,7 +87,18 @@ mod tests {
             assert_eq!(nonneg_bits(x), x >= 0.0, "{x}");
         }
         for x in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, -f32::NAN] {
-            assert!(!finite_bits(x) && !nonneg_bits(x));
+            assert!(!finite_bits(x) && !nonneg_bits(x) && !within_bits(x));
         }
+        for (x, within) in [
+            (65_536.0f32, true),
+            (-65_536.0, true),
+            (65_536.01, false),
+            (-1e30, false),
+            (0.0, true),
+            (-0.0, true),
+        ] {
+            assert_eq!(within_bits(x), within, "{x}");
+        }
+        assert_eq!(MIN_SIGMA, 2f32.powi(-20));
     }
 }

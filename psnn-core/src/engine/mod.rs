@@ -455,3 +455,5 @@ pub fn argmax(counts: &[u16]) -> usize {
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tests_fixed;

@@ -19,6 +19,9 @@
 
 use fixed::types::{I16F16, U8F24};
 
+mod decide;
+pub use decide::{FarBelow, SigmaRange};
+
 /// `1.0` in the Q0.24 probability scale.
 pub const ONE_Q24: u32 = 1 << 24;
 
@@ -34,14 +37,29 @@ pub fn membrane(u_prev: I16F16, spiked_prev: bool, tau: I16F16, current: I16F16)
     } else {
         let (t, u) = (tau.to_bits(), u_prev.to_bits());
         if (0..=1 << 16).contains(&t) {
-            let hi = t * (u >> 16);
-            let lo = ((t as u32 * (u as u32 & 0xFFFF)) >> 16) as i32;
-            hi + lo
+            decay_unit(t, u)
         } else {
             saturate_i32((i64::from(t) * i64::from(u)) >> 16)
         }
     };
     I16F16::from_bits(kept.saturating_add(current.to_bits()))
+}
+
+/// `⌊τ·u⌋` in Q16.16 bits for `0 ≤ τ ≤ 1` (`t = τ` bits in `0..=2¹⁶`), exact. On ARMv6-M (no 64-bit
+/// multiply; recognised by its lack of 32-bit atomics) two 32-bit products on the 16-bit halves of `u`,
+/// neither of which can overflow; elsewhere one 32×32→64 product. The same bits either way (tested).
+/// [`membrane`]'s product for such τ; the engine calls it directly, since a decoded model's τ is always
+/// in `[0, 1]` (the numeric contract).
+#[inline(always)]
+#[must_use]
+pub fn decay_unit(t: i32, u: i32) -> i32 {
+    if cfg!(all(target_arch = "arm", not(target_has_atomic = "32"))) {
+        let hi = t * (u >> 16);
+        let lo = ((t as u32 * (u as u32 & 0xFFFF)) >> 16) as i32;
+        hi + lo
+    } else {
+        ((i64::from(t) * i64::from(u)) >> 16) as i32
+    }
 }
 
 /// The current `I = Σ_j q_j·2^−shift` from the exact integer sum of the active inputs' weight codes.
@@ -149,13 +167,14 @@ pub fn inv_sigma(s2: u32) -> InvSigma {
 
 /// Eq. 4 in fixed point: `ρ = logistic((u − V_th)·σ⁻¹)` as Q0.24, with σ⁻¹ from [`escape_inv_sigma`].
 /// `|Δu|` is cut to its top 15 significant bits, multiplied by the 17-bit mantissa in 32 bits and
-/// shifted; `|z| ≥ 16` saturates. σ = 0 gives the step function (1 above threshold, ½ at it, 0 below).
+/// shifted ([`z_bits`]); `|z| ≥ 16` saturates. σ = 0 gives the step function (1 above threshold, ½ at it,
+/// 0 below).
 #[inline(always)]
 #[must_use]
 pub fn firing_probability(u: I16F16, v_th: I16F16, inv: InvSigma) -> U8F24 {
-    let diff = i64::from(u.to_bits()) - i64::from(v_th.to_bits());
-    let neg = diff < 0;
-    let a = diff.unsigned_abs();
+    let (u, v) = (u.to_bits(), v_th.to_bits());
+    let neg = u < v;
+    let a = abs_diff(u, v);
     let pos = if inv.m == 0 {
         if a == 0 {
             ONE_Q24 / 2
@@ -163,71 +182,41 @@ pub fn firing_probability(u: I16F16, v_th: I16F16, inv: InvSigma) -> U8F24 {
             ONE_Q24
         }
     } else {
-        // a < 2³²: keep 15 significant bits so that a'·m < 2³² (m ≤ 2¹⁷).
-        let a = a.min(u64::from(u32::MAX)) as u32;
-        let r = 17u32.saturating_sub(a.leading_zeros());
-        let p = (a >> r) * inv.m;
-        let s = r as i32 + i32::from(inv.shift);
-        let z = if s >= 0 {
-            if p >= (1 << 20) >> s {
-                1 << 20
-            } else {
-                p << s
-            }
-        } else {
-            p >> (-s).min(31)
-        };
-        logistic_abs(z)
+        logistic_abs(z_bits(a, inv))
     };
     U8F24::from_bits(if neg { ONE_Q24 - pos } else { pos })
 }
 
-/// The far-below-threshold shortcut of the fixed stochastic rule for one layer step: potentials
-/// `u ≤ u_far` with a draw `r >> 8 ≥ r24` are silent for every σ⁻¹ at least `inv_min`'s, exactly as
-/// `bernoulli_spike(firing_probability(u, v_th, inv), r)` would say. So a neuron far below threshold
-/// needs neither its σ² sum nor its σ⁻¹.
-///
-/// Sound because [`firing_probability`] below threshold does not increase as `|u − V_th|` grows
-/// (the 15-bit cut `(a >> r)·2^r` and the products and shifts are monotone, the table logistic too) nor
-/// as σ⁻¹'s value `m·2^shift` grows; [`inv_sigma`]'s value is not monotone in σ², but never exceeds its
-/// value at a smaller σ² by `1 + 2⁻¹²` (checked exhaustively by the tests), so `inv_min` with its
-/// mantissa cut by 2⁻¹² bounds every σ⁻¹ of the step from below, and
-/// `ρ(u, inv) ≤ ρ(u_far, inv_min·(1 − 2⁻¹²)) = r24·2⁻²⁴`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct FarBelow {
-    u_far: i32,
-    r24: u32,
+/// `|u − v|` of two Q16.16 bit patterns, exact (it is below 2³²).
+#[inline(always)]
+pub(crate) fn abs_diff(u: i32, v: i32) -> u32 {
+    if u < v {
+        (v as u32).wrapping_sub(u as u32)
+    } else {
+        (u as u32).wrapping_sub(v as u32)
+    }
 }
 
-impl FarBelow {
-    /// For threshold `v_th` and the smallest σ⁻¹ of the step, `inv_min` (that of the largest σ²):
-    /// `u_far` is where `z ≈ −2` (ρ ≈ 0.12, so ≈ 88 % of the draws there are settled).
-    #[must_use]
-    pub fn new(v_th: I16F16, inv_min: InvSigma) -> Self {
-        if inv_min.m == 0 {
-            return FarBelow {
-                u_far: i32::MIN,
-                r24: u32::MAX,
-            };
+/// `|z| = |Δu|·σ⁻¹` in Q16.16 bits for `|Δu|` bits `a` and `inv.m ≠ 0`: `a` cut to its top 15
+/// significant bits `(a >> r)`, times the 17-bit mantissa (below 2³²), shifted by `r + inv.shift` and
+/// saturated at `2²⁰` (|z| = 16, where the logistic is 1) when shifted left.
+///
+/// Monotone in `a` and in σ⁻¹'s value `m·2^shift`, and `min(2²⁰, a·(1 − 2⁻¹⁴)·σ⁻¹ − 1) ≤ z ≤ a·σ⁻¹`
+/// (the cut loses less than `2^r ≤ a·2⁻¹⁴` when `r > 0`, the shift right less than one unit): the
+/// premises of [`SigmaRange`].
+#[inline(always)]
+pub(crate) fn z_bits(a: u32, inv: InvSigma) -> u32 {
+    let r = 17u32.saturating_sub(a.leading_zeros());
+    let p = (a >> r) * inv.m;
+    let s = r as i32 + i32::from(inv.shift);
+    if s >= 0 {
+        if p >= (1 << 20) >> s {
+            1 << 20
+        } else {
+            p << s
         }
-        // |Δu| with z = |Δu|·m·2^shift = 2 (Q16.16: 2¹⁷); shift ∈ −19..=−4.
-        let sh = u32::from((-i32::from(inv_min.shift)).clamp(0, 40) as u8);
-        let a = ((1u64 << 17) << sh) / u64::from(inv_min.m);
-        let u_far = i64::from(v_th.to_bits()) - a.min(1 << 40) as i64;
-        let u_far = u_far.clamp(i64::from(i32::MIN), i64::from(i32::MAX)) as i32;
-        let lower = InvSigma {
-            m: inv_min.m - (inv_min.m >> 12) - 1,
-            shift: inv_min.shift,
-        };
-        let rho = firing_probability(I16F16::from_bits(u_far), v_th, lower).to_bits();
-        FarBelow { u_far, r24: rho }
-    }
-
-    /// True when the stochastic rule certainly gives no spike for `u` and draw `r` (see [`FarBelow`]).
-    #[inline(always)]
-    #[must_use]
-    pub fn silent(&self, u: I16F16, r: u32) -> bool {
-        u.to_bits() <= self.u_far && (r >> 8) >= self.r24
+    } else {
+        p >> (-s).min(31)
     }
 }
 
@@ -255,7 +244,7 @@ pub fn logistic(z: I16F16) -> U8F24 {
 
 /// `logistic(|z|)` in Q0.24 for `|z|` in Q16.16 bits; saturates to 1 at `|z| ≥ 16`.
 #[inline(always)]
-fn logistic_abs(a: u32) -> u32 {
+pub(crate) fn logistic_abs(a: u32) -> u32 {
     if a >= 16 << 16 {
         ONE_Q24
     } else {
@@ -354,8 +343,18 @@ pub const EXP2_NEG_Q16: [u32; 65] = {
 };
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
+
+    /// A xorshift64 stream for the randomised tests.
+    pub(crate) fn xorshift(mut x: u64) -> impl FnMut() -> u64 {
+        move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        }
+    }
 
     fn q(x: f64) -> I16F16 {
         I16F16::from_num(x)
@@ -569,70 +568,5 @@ mod tests {
         assert!(!bernoulli_spike(half, 0x8000_0000));
         assert!(!bernoulli_spike(U8F24::ZERO, 0));
         assert!(bernoulli_spike(U8F24::from_bits(ONE_Q24), u32::MAX));
-    }
-
-    /// The premise of [`FarBelow`]: σ⁻¹'s value `m·2^shift` is not monotone in σ² (the table + Newton
-    /// step wiggles), but it never exceeds its value at any smaller σ² by a factor `1 + 2⁻¹²` or more.
-    /// Checked exhaustively: σ⁻¹ depends on σ² only through the even normalising shift `n` and the top 17
-    /// bits `x >> 15` of the normalised value, and the loop visits every such pair in increasing σ².
-    #[test]
-    fn inv_sigma_value_never_rises_by_2_pow_minus_12() {
-        let value = |s2: u32| {
-            let inv = inv_sigma(s2);
-            u64::from(inv.m) << (i32::from(inv.shift) + 19)
-        };
-        let mut running_min = u64::MAX;
-        let mut worst = 0.0f64;
-        let mut s2 = 1u32;
-        loop {
-            let v = value(s2);
-            if running_min != u64::MAX {
-                worst = worst.max(v as f64 / running_min as f64 - 1.0);
-            }
-            running_min = running_min.min(v);
-            // Next σ² with a different (n, x >> 15): x = s2 << n keeps s2's bits above 15 − n.
-            let n = s2.leading_zeros() & !1;
-            let step = if n >= 15 { 1 } else { 1u32 << (15 - n) };
-            s2 = match (s2 & !(step - 1)).checked_add(step) {
-                Some(x) => x,
-                None => break,
-            };
-        }
-        assert!(worst < 1.0 / 4096.0, "σ⁻¹ rises by {worst}");
-        assert!(
-            worst > 0.0,
-            "monotone after all: FarBelow's margin could go"
-        );
-    }
-
-    /// Whatever the potential below `u_far` and whatever σ² above the step's smallest, a draw the
-    /// shortcut calls silent is silent by the exact rule.
-    #[test]
-    fn far_below_agrees_with_the_exact_rule() {
-        let mut x = 0x1234_5678_9ABC_DEF0u64;
-        let mut next = move || {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            x
-        };
-        let mut settled = 0u32;
-        for _ in 0..200_000 {
-            let a = next();
-            let sq = SigmaSquares::new(q([0.25, 0.05, 1.0][(a % 3) as usize]), q(0.001));
-            let v_th = q([1.0, 0.0, 3.0][((a >> 2) % 3) as usize]);
-            let bound = (a >> 8) as u32 % (1 << 20);
-            let far = FarBelow::new(v_th, escape_inv_sigma(sq, U8F24::from_bits(bound)));
-            let u = I16F16::from_bits((a >> 32) as i32 >> ((a >> 4) % 14));
-            let r = next() as u32;
-            if far.silent(u, r) {
-                settled += 1;
-                for vs in [0, bound / 3, bound] {
-                    let inv = escape_inv_sigma(sq, U8F24::from_bits(vs));
-                    assert!(!bernoulli_spike(firing_probability(u, v_th, inv), r));
-                }
-            }
-        }
-        assert!(settled > 20_000, "settled {settled}");
     }
 }

@@ -152,7 +152,7 @@ fn validate(parts: &ModelParts<'_>) -> Result<(), EncodeError> {
         if k == parts.layers.len() {
             width = parts.layers[k - 1].n_out;
         }
-        let too_big = u32::try_from(l.n_in).is_err() || u32::try_from(l.n_out).is_err();
+        let too_big = l.n_in > super::MAX_WIDTH || l.n_out > super::MAX_WIDTH;
         if l.n_in != width || l.n_out == 0 || l.n_in == 0 || too_big {
             return Err(EncodeError::ShapeMismatch);
         }
@@ -163,10 +163,12 @@ fn validate(parts: &ModelParts<'_>) -> Result<(), EncodeError> {
         if l.mu.len() != n || l.var.is_some_and(|v| v.len() != n) {
             return Err(EncodeError::BadLength);
         }
-        if !l.mu.iter().all(|w| w.is_finite())
+        // The decoder's value checks (the numeric contract): |w| ≤ 2¹⁶, 0 ≤ σ² ≤ 2¹⁶.
+        let bound = crate::params::MAX_MAGNITUDE;
+        if !l.mu.iter().all(|w| w.abs() <= bound)
             || !l
                 .var
-                .is_none_or(|v| v.iter().all(|s| s.is_finite() && *s >= 0.0))
+                .is_none_or(|v| v.iter().all(|s| (0.0..=bound).contains(s)))
         {
             return Err(EncodeError::InvalidValue);
         }

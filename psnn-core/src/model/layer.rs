@@ -2,7 +2,11 @@
 
 use super::{DecodeError, Numeric};
 use crate::lif::fixed::variance_from_code;
-use crate::params::{finite_bits, nonneg_bits};
+use crate::params::{nonneg_bits, within_bits};
+
+/// Most inputs and neurons of a layer (below 2¹⁶, so that a current sums fewer than 2¹⁶ weights: the
+/// numeric contract's bound on currents, and exact `i32` code sums on the fixed path).
+pub const MAX_WIDTH: usize = 65_535;
 
 /// Largest allowed fixed weight shift (`w = q·2^−shift`).
 pub const MAX_SHIFT: u8 = 24;
@@ -44,7 +48,7 @@ impl<'a> LayerView<'a> {
     ) -> Result<Self, DecodeError> {
         let n_in = usize::try_from(n_in).map_err(|_| DecodeError::ShapeMismatch)?;
         let n_out = usize::try_from(n_out).map_err(|_| DecodeError::ShapeMismatch)?;
-        if n_in == 0 || n_out == 0 {
+        if n_in == 0 || n_out == 0 || n_in > MAX_WIDTH || n_out > MAX_WIDTH {
             return Err(DecodeError::ShapeMismatch);
         }
         let n = n_in.checked_mul(n_out).ok_or(DecodeError::BadLength)?;
@@ -70,12 +74,13 @@ impl<'a> LayerView<'a> {
         };
         match numeric {
             Numeric::F32 => {
-                let finite = |b: &[u8]| b.chunks_exact(4).all(|c| finite_bits(word(c)));
+                // The numeric contract: |w| ≤ 2¹⁶, 0 ≤ σ² ≤ 2¹⁶ (NaN and ±∞ fail both tests).
+                let mu_ok = |b: &[u8]| b.chunks_exact(4).all(|c| within_bits(word(c)));
                 let var_ok = |v: &[u8]| {
                     v.chunks_exact(4)
-                        .all(|c| finite_bits(word(c)) && nonneg_bits(word(c)))
+                        .all(|c| within_bits(word(c)) && nonneg_bits(word(c)))
                 };
-                if !finite(mu) || !var.is_none_or(var_ok) {
+                if !mu_ok(mu) || !var.is_none_or(var_ok) {
                     return Err(DecodeError::InvalidValue);
                 }
                 if shift != 0 || var_e0 != 0 {
@@ -218,6 +223,15 @@ impl<'a> LayerView<'a> {
         }
     }
 
+    /// The fixed weight codes as little-endian words of four codes, when they are 4-aligned in memory (a
+    /// version-2 file in a 4-aligned buffer) on a little-endian target (the whole words of the array;
+    /// `None` otherwise: the engine then sums the same codes byte by byte).
+    #[inline]
+    pub(crate) fn mu_code_words(&self) -> Option<&'a [u32]> {
+        let whole = self.mu.get(..self.mu.len() & !3)?;
+        words(whole)
+    }
+
     /// Fixed weight code `k`.
     #[inline(always)]
     pub(crate) fn code_at(&self, k: usize) -> i8 {
@@ -247,9 +261,9 @@ impl<'a> LayerView<'a> {
     }
 }
 
-/// `bytes` as little-endian f32 words, if aligned (and the target is little-endian).
+/// `bytes` as little-endian words (`f32` or `u32`), if aligned (and the target is little-endian).
 #[inline]
-fn words(bytes: &[u8]) -> Option<&[f32]> {
+fn words<T: bytemuck::Pod>(bytes: &[u8]) -> Option<&[T]> {
     if cfg!(target_endian = "little") {
         bytemuck::try_cast_slice(bytes).ok()
     } else {

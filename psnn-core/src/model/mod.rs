@@ -14,7 +14,7 @@ pub(crate) mod encode;
 mod layer;
 
 pub use encode::{encode, encoded_len, EncodeError};
-pub use layer::LayerView;
+pub use layer::{LayerView, MAX_WIDTH};
 
 use crate::crc::crc32;
 use crate::params::NeuronParams;
@@ -326,7 +326,7 @@ impl<'a> Model<'a> {
             Numeric::F32 => self.params().is_valid(),
             Numeric::Fixed => {
                 let q = self.fixed_params();
-                q.tau >= 0 && q.base_sigma >= 0 && q.sigma_floor >= 0
+                (0..=1 << 16).contains(&q.tau.to_bits()) && q.base_sigma >= 0 && q.sigma_floor >= 0
             }
         };
         if ok {

@@ -275,7 +275,6 @@ fn step_f32<A: F32Array, I: Iterator<Item = usize> + Clone>(
     zero_spiked(u, prev_spikes);
     let mut nn = Neurons {
         p: *p,
-        mode,
         out: new_spikes,
         n: 0,
         rng: rng.clone(),

@@ -1,0 +1,349 @@
+//! Deciding most fixed-point stochastic spikes without the neuron's σ² sum and without ρ.
+//!
+//! The fixed rule is `bernoulli_spike(firing_probability(u, V_th, escape_inv_sigma(sq, Σσ²)), r)`. The draw
+//! `r` is known first, and for nearly every neuron it lies far from ρ for every σ² the step allows
+//! (`[max(σ₀², σ_floor²), max(σ₀² + bound, σ_floor²)]`, the bound being the active-input count times the
+//! layer's largest code σ²). Two exact shortcuts, tried in this order by the engine:
+//! - [`FarBelow`]: `u ≤ u_far` (|z| ≥ 2 for every σ of the step) and a draw above ρ's bound there:
+//!   silent, by two comparisons;
+//! - [`SigmaRange`]: bounds on `|z|` over the whole σ range from two 32-bit products, then bounds on the
+//!   table logistic from its own entries: the draw is settled unless it falls between them (≈ 2 % of
+//!   the draws for the committed model), when the engine sums the neuron's σ² and computes ρ.
+//!
+//! Both rest on the monotonicity of the rule: [`super::firing_probability`] is monotone in `|u − V_th|`
+//! and in σ⁻¹'s value `m·2^shift` ([`super::z_bits`] and the interpolated table are), and σ⁻¹ — not
+//! monotone in σ² (table + Newton step) — never rises by `2⁻¹²` above its value at a smaller σ² (an
+//! exhaustive test below), so the σ⁻¹ of the largest σ² cut by `2⁻¹²` and that of the smallest raised
+//! by `2⁻¹²` bound every σ⁻¹ of the step.
+
+use super::{
+    abs_diff, firing_probability, inv_sigma, InvSigma, SigmaSquares, LOGISTIC_Q24, ONE_Q24,
+};
+use fixed::types::I16F16;
+
+/// The far-below-threshold shortcut of the fixed stochastic rule for one layer step: potentials
+/// `u ≤ u_far` with a draw `r >> 8 ≥ r24` are silent for every σ⁻¹ at least `inv_min`'s, exactly as
+/// `bernoulli_spike(firing_probability(u, v_th, inv), r)` would say. So a neuron far below threshold
+/// needs neither its σ² sum nor its σ⁻¹.
+///
+/// Sound because [`super::firing_probability`] below threshold does not increase as `|u − V_th|` grows
+/// (the 15-bit cut `(a >> r)·2^r` and the products and shifts are monotone, the table logistic too) nor
+/// as σ⁻¹'s value `m·2^shift` grows; [`super::inv_sigma`]'s value is not monotone in σ², but never exceeds its
+/// value at a smaller σ² by `1 + 2⁻¹²` (checked exhaustively by the tests), so `inv_min` with its
+/// mantissa cut by 2⁻¹² bounds every σ⁻¹ of the step from below, and
+/// `ρ(u, inv) ≤ ρ(u_far, inv_min·(1 − 2⁻¹²)) = r24·2⁻²⁴`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FarBelow {
+    u_far: i32,
+    r24: u32,
+}
+
+impl FarBelow {
+    /// For threshold `v_th` and the smallest σ⁻¹ of the step, `inv_min` (that of the largest σ²):
+    /// `u_far` is where `z ≈ −2` (ρ ≈ 0.12, so ≈ 88 % of the draws there are settled).
+    #[must_use]
+    pub fn new(v_th: I16F16, inv_min: InvSigma) -> Self {
+        if inv_min.m == 0 {
+            return FarBelow {
+                u_far: i32::MIN,
+                r24: u32::MAX,
+            };
+        }
+        // |Δu| with z = |Δu|·m·2^shift = 2 (Q16.16: 2¹⁷); shift ∈ −19..=−4.
+        let sh = u32::from((-i32::from(inv_min.shift)).clamp(0, 40) as u8);
+        let a = ((1u64 << 17) << sh) / u64::from(inv_min.m);
+        let lower = InvSigma {
+            m: inv_min.m - (inv_min.m >> 12) - 1,
+            shift: inv_min.shift,
+        };
+        Self::at_distance(v_th, u32::try_from(a).unwrap_or(u32::MAX), lower)
+    }
+
+    /// `u_far = V_th − a_far` and the exact ρ there for σ⁻¹ `lower` (a lower bound on every σ⁻¹ of the
+    /// step): sound for any `a_far`.
+    pub(crate) fn at_distance(v_th: I16F16, a_far: u32, lower: InvSigma) -> Self {
+        let u_far = i64::from(v_th.to_bits()) - i64::from(a_far);
+        let u_far = u_far.clamp(i64::from(i32::MIN), i64::from(i32::MAX)) as i32;
+        let rho = firing_probability(I16F16::from_bits(u_far), v_th, lower).to_bits();
+        FarBelow { u_far, r24: rho }
+    }
+
+    /// True when the stochastic rule certainly gives no spike for `u` and draw `r` (see [`FarBelow`]).
+    #[inline(always)]
+    #[must_use]
+    pub fn silent(&self, u: I16F16, r: u32) -> bool {
+        u.to_bits() <= self.u_far && (r >> 8) >= self.r24
+    }
+}
+
+/// The range decision of the fixed stochastic rule for one layer step (see the module docs).
+///
+/// With `a = |u − V_th|` (Q16.16 bits) and σ⁻¹ between `v_lo` and `v_hi` (the bounds above), the rule's
+/// `z = z_bits(a, σ⁻¹)` satisfies `min(2²⁰, a·v_lo·(1 − 2⁻¹⁴) − 1) ≤ z ≤ a·v_hi`. So:
+/// - `a ≥ a_sat` (where `a·v_lo·(1 − 2⁻¹⁴) − 1 ≥ 2²⁰`): `z ≥ 2²⁰`, the logistic is exactly 1, ρ is 0
+///   below threshold and 1 at or above it, whatever the draw;
+/// - otherwise `k_min = ⌊(a >> t)·k_lo / 2^sh⌋ ≤ ⌊(a·v_lo·(1 − 2⁻¹⁴) − 1)/2¹²⌋` (`k_lo` is `v_lo` scaled
+///   and cut by a further `2⁻¹¹`, which covers the `− 1` whenever `k_min ≥ 1`) and
+///   `k_max = ⌊((a >> t) + 1)·k_hi / 2^sh⌋ + 1 > z/2¹²` (`k_hi` is `v_hi` scaled and rounded up), so the
+///   logistic `L(z)` lies between the table entries `L[k_min]` and `L[k_max]` (it interpolates a
+///   non-decreasing table between its entries at multiples of 2¹²; entries past the table are 1).
+///
+/// Below threshold ρ = 1 − L, else ρ = L; a draw outside the resulting interval is decided. Scales are
+/// chosen so that no product exceeds 32 bits: `t` and `sh` put `(a >> t)·k_lo` below `2^(sh + 8)·1.01 <
+/// 2³²` for `a < a_sat`, and `k_max` is taken as past the table without a product once `a >> t ≥ at_hi`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SigmaRange {
+    v_th: i32,
+    far: FarBelow,
+    a_sat: u32,
+    t: u8,
+    sh: u8,
+    k_lo: u32,
+    k_hi: u32,
+    at_hi: u32,
+    usable: bool,
+}
+
+/// Lower bound of the table logistic at `|z| = k·2⁻⁴` and upper bound below it: the table entry, 1 past it.
+#[inline(always)]
+fn bound(k: u32) -> u32 {
+    LOGISTIC_Q24.get(k as usize).copied().unwrap_or(ONE_Q24)
+}
+
+impl SigmaRange {
+    /// The range for threshold `v_th`, σ₀² and σ_floor² `sq`, and σ² sums in `[0, var_bound]` (Q8.24
+    /// bits; 0 for a point-estimate layer).
+    #[must_use]
+    pub fn new(v_th: I16F16, sq: SigmaSquares, var_bound: u32) -> Self {
+        let s2 = |v: u32| {
+            let s = sq.base.saturating_add(v);
+            if s > sq.floor {
+                s
+            } else {
+                sq.floor
+            }
+        };
+        let inv_min = inv_sigma(s2(var_bound));
+        let inv_max = inv_sigma(s2(0));
+        let mut range = SigmaRange {
+            v_th: v_th.to_bits(),
+            far: FarBelow::new(v_th, InvSigma { m: 0, shift: 0 }),
+            a_sat: u32::MAX,
+            t: 0,
+            sh: 0,
+            k_lo: 0,
+            k_hi: 0,
+            at_hi: 0,
+            usable: false,
+        };
+        if inv_min.m == 0 || inv_max.m == 0 {
+            return range;
+        }
+        // σ⁻¹ bounds over the step: the largest σ²'s cut by 2⁻¹², the smallest's raised by 2⁻¹².
+        let lower = InvSigma {
+            m: inv_min.m - (inv_min.m >> 12) - 1,
+            shift: inv_min.shift,
+        };
+        let (m_lo, sh_lo) = (lower.m, (-i32::from(inv_min.shift)).clamp(4, 19) as u32);
+        let (m_hi, sh_hi) = (
+            inv_max.m + (inv_max.m >> 12) + 1,
+            (-i32::from(inv_max.shift)).clamp(4, 19) as u32,
+        );
+        // a_sat ≥ (2²⁰ + 1)·2^sh_lo / (m_lo·(1 − 2⁻¹⁴)): numerator rounded up and denominator down by the
+        // same power of two, so that one 32-bit division does (the numerator is below 2³⁹).
+        let den = m_lo - m_lo.div_ceil(1 << 14);
+        let s = sh_lo.saturating_sub(11);
+        let num = (((1u64 << 20) + 1) << sh_lo).div_ceil(1 << s);
+        let (Ok(num), d) = (u32::try_from(num), den >> s) else {
+            return range;
+        };
+        range.a_sat = num.div_ceil(d.max(1)).saturating_add(1);
+        // Far below threshold: |Δu| ≥ a_sat/8 is |z| ≳ 2 for every σ of the step.
+        range.far = FarBelow::at_distance(v_th, range.a_sat >> 3, lower);
+        // σ⁻¹ = m·2^−sh with sh ∈ 4..=19; scaled by 2^e with e = sh_lo − 4, k_lo ≈ m_lo/16 has 11+ bits.
+        let e = sh_lo - 4;
+        let t = e.saturating_sub(11);
+        let sh = 12 + e - t; // 12..=23
+        let k_lo = (u64::from(m_lo) * ((1 << 14) - 1) * ((1 << 11) - 1)) >> (14 + 11 + 4);
+        // k_hi = ⌈m_hi·2^(e − sh_hi)⌉ = ⌈m_hi·2^(sh_lo − sh_hi) / 16⌉; σ⁻¹ ratios beyond 2²⁶ are not handled.
+        let Some(k_hi) = (sh_lo + 30)
+            .checked_sub(sh_hi)
+            .filter(|&s| s < 60)
+            .map(|s| (u64::from(m_hi) << s).div_ceil(1 << 34))
+        else {
+            return range;
+        };
+        let Ok(k_hi) = u32::try_from(k_hi) else {
+            return range;
+        };
+        if k_hi == 0 || k_hi >= 1 << 31 {
+            return range;
+        }
+        // (at + 1)·k_hi ≥ 2^(sh + 8) ⇔ k_max ≥ 257 (past the table): at_hi = ⌈2^(sh + 8)/k_hi⌉ − 1.
+        range.at_hi = (1u32 << (sh + 8)).div_ceil(k_hi) - 1;
+        range.t = t as u8;
+        range.sh = sh as u8;
+        range.k_lo = k_lo as u32;
+        range.k_hi = k_hi;
+        range.usable = true;
+        range
+    }
+
+    /// `Some(o)` when the fixed stochastic rule gives `o` for potential `u` and draw `r` for every σ² sum
+    /// of the range; `None` when the sum matters.
+    #[inline(always)]
+    #[must_use]
+    pub fn decide(&self, u: I16F16, r: u32) -> Option<bool> {
+        if self.far.silent(u, r) {
+            return Some(false);
+        }
+        if !self.usable {
+            return None;
+        }
+        let (u, r24) = (u.to_bits(), r >> 8);
+        let below = u < self.v_th;
+        let a = abs_diff(u, self.v_th);
+        if a >= self.a_sat {
+            return Some(!below);
+        }
+        let at = a >> self.t;
+        let lo = bound((at * self.k_lo) >> self.sh);
+        let hi = if at >= self.at_hi {
+            ONE_Q24
+        } else {
+            bound((((at + 1) * self.k_hi) >> self.sh) + 1)
+        };
+        // Below threshold ρ = 1 − L ∈ [1 − hi, 1 − lo]; at or above ρ = L ∈ [lo, hi].
+        let (rho_lo, rho_hi) = if below {
+            (ONE_Q24 - hi, ONE_Q24 - lo)
+        } else {
+            (lo, hi)
+        };
+        if r24 < rho_lo {
+            Some(true)
+        } else if r24 >= rho_hi {
+            Some(false)
+        } else {
+            None
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{bernoulli_spike, escape_inv_sigma, tests::xorshift};
+    use super::*;
+    use fixed::types::U8F24;
+
+    fn q(x: f64) -> I16F16 {
+        I16F16::from_num(x)
+    }
+
+    /// The premise of [`FarBelow`]: σ⁻¹'s value `m·2^shift` is not monotone in σ² (the table + Newton
+    /// step wiggles), but it never exceeds its value at any smaller σ² by a factor `1 + 2⁻¹²` or more.
+    /// Checked exhaustively: σ⁻¹ depends on σ² only through the even normalising shift `n` and the top 17
+    /// bits `x >> 15` of the normalised value, and the loop visits every such pair in increasing σ².
+    #[test]
+    fn inv_sigma_value_never_rises_by_2_pow_minus_12() {
+        let value = |s2: u32| {
+            let inv = inv_sigma(s2);
+            u64::from(inv.m) << (i32::from(inv.shift) + 19)
+        };
+        let mut running_min = u64::MAX;
+        let mut worst = 0.0f64;
+        let mut s2 = 1u32;
+        loop {
+            let v = value(s2);
+            if running_min != u64::MAX {
+                worst = worst.max(v as f64 / running_min as f64 - 1.0);
+            }
+            running_min = running_min.min(v);
+            // Next σ² with a different (n, x >> 15): x = s2 << n keeps s2's bits above 15 − n.
+            let n = s2.leading_zeros() & !1;
+            let step = if n >= 15 { 1 } else { 1u32 << (15 - n) };
+            s2 = match (s2 & !(step - 1)).checked_add(step) {
+                Some(x) => x,
+                None => break,
+            };
+        }
+        assert!(worst < 1.0 / 4096.0, "σ⁻¹ rises by {worst}");
+        assert!(
+            worst > 0.0,
+            "monotone after all: FarBelow's margin could go"
+        );
+    }
+
+    /// Whatever the potential below `u_far` and whatever σ² above the step's smallest, a draw the
+    /// shortcut calls silent is silent by the exact rule.
+    #[test]
+    fn far_below_agrees_with_the_exact_rule() {
+        let mut next = xorshift(0x1234_5678_9ABC_DEF0);
+        let mut settled = 0u32;
+        for _ in 0..200_000 {
+            let a = next();
+            let sq = SigmaSquares::new(q([0.25, 0.05, 1.0][(a % 3) as usize]), q(0.001));
+            let v_th = q([1.0, 0.0, 3.0][((a >> 2) % 3) as usize]);
+            let bound = (a >> 8) as u32 % (1 << 20);
+            let far = FarBelow::new(v_th, escape_inv_sigma(sq, U8F24::from_bits(bound)));
+            let u = I16F16::from_bits((a >> 32) as i32 >> ((a >> 4) % 14));
+            let r = next() as u32;
+            if far.silent(u, r) {
+                settled += 1;
+                for vs in [0, bound / 3, bound] {
+                    let inv = escape_inv_sigma(sq, U8F24::from_bits(vs));
+                    assert!(!bernoulli_spike(firing_probability(u, v_th, inv), r));
+                }
+            }
+        }
+        assert!(settled > 20_000, "settled {settled}");
+    }
+
+    /// The range decision equals the exact rule for every σ² sum of the range (both ends and inside),
+    /// over potentials near and far from threshold, several σ₀/σ_floor and bounds (up to the Q8.24
+    /// saturation), and draws at the decision's edges; and it decides most draws.
+    #[test]
+    fn range_decision_equals_the_exact_rule() {
+        let mut next = xorshift(0x5DEE_CE66_D1CE_4E5B);
+        let (mut decided, mut n) = (0u64, 0u64);
+        for _ in 0..60_000 {
+            let a = next();
+            let base = [0.25, 0.0, 0.05, 1.0, 3.0, 1.0 / 256.0][(a % 6) as usize];
+            let floor = [0.001, 0.0, 0.3, 1.0 / 65536.0][((a >> 3) % 4) as usize];
+            let sq = SigmaSquares::new(q(base), q(floor));
+            let bound = match (a >> 5) % 5 {
+                0 => 0,
+                1 => (a >> 8) as u32 % (1 << 14),
+                2 => (a >> 8) as u32 % (1 << 22),
+                3 => (a >> 8) as u32,
+                _ => u32::MAX,
+            };
+            let v_th = q([1.0, 0.0, -3.0, 100.0][((a >> 40) % 4) as usize]);
+            let range = SigmaRange::new(v_th, sq, bound);
+            let scale = [4, 10, 14, 18, 22, 31][((a >> 44) % 6) as usize];
+            let du = ((next() as u32) >> (31 - scale)) as i32 * if a >> 63 == 0 { 1 } else { -1 };
+            let u = I16F16::from_bits(v_th.to_bits().saturating_add(du));
+            let r0 = next() as u32;
+            for r in [
+                r0,
+                r0 & 0x00FF_FFFF,
+                r0 | 0xFF00_0000,
+                r0 & 0x03FF_FFFF,
+                r0 | 0xFC00_0000,
+            ] {
+                n += 1;
+                if let Some(o) = range.decide(u, r) {
+                    decided += 1;
+                    for vs in [0, bound / 7, bound / 2, bound - bound / 5, bound] {
+                        let inv = escape_inv_sigma(sq, U8F24::from_bits(vs));
+                        let want = bernoulli_spike(firing_probability(u, v_th, inv), r);
+                        assert_eq!(
+                            o, want,
+                            "u={u} v_th={v_th} sq={sq:?} vs={vs} bound={bound} r={r:#x}"
+                        );
+                    }
+                }
+            }
+        }
+        assert!(decided * 10 > n * 8, "decided {decided} of {n}");
+    }
+}
