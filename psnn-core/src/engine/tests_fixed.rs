@@ -86,8 +86,8 @@ fn check(m: &OwnedModel, offset: usize, window: &[Vec<u16>], head: usize) -> usi
     spikes
 }
 
-/// Widths that take the packed path (multiples of 4: blocks of 16, 8 and 4) and the byte path (odd and
-/// even non-multiples of 4), VCL and point-estimate layers, the file at every offset mod 4 (packed words
+/// Widths that take the packed path (multiples of 4: blocks of 8 and 4) and the byte path (odd and
+/// even non-multiples of 4, weight shifts above 16), VCL and point-estimate layers, the file at every offset mod 4 (packed words
 /// only when aligned), and windows from silent to dense (up to every input active).
 #[test]
 fn fixed_engine_equals_the_dense_rule() {
@@ -97,6 +97,8 @@ fn fixed_engine_equals_the_dense_rule() {
         (32, &[33, 64, 36], &[2, 12], 4.0, false),
         (33, &[300, 24, 13], &[5], 3.0, true),
         (34, &[16, 4, 8], &[4], 5.0, true),
+        // Weight shifts above 16 (tiny weights): the byte path.
+        (35, &[40, 12, 8], &[4], 0.002, true),
     ] {
         let m = OwnedModel::random(seed, dims, heads, gain, vcl);
         for (w, density) in [(0u64, 0.05f32), (1, 0.3), (2, 1.0)] {

@@ -11,15 +11,14 @@
 //! (`256·255 < 2¹⁶`). A neuron's code sum is then its lane minus `128·rows`: the exact integer sum. Per
 //! word of four weights: one load, one XOR, two masks (one with a shift), two adds.
 
-use super::{zero_spiked, Mode, Neurons, Potential};
+use super::{push_spike, zero_spiked, Mode, Neurons, Potential};
 use crate::lif::fixed as q;
 use crate::model::{FixedParams, LayerView, Model, Numeric};
 use crate::rng::{Rng, Xoshiro128PlusPlus};
 use fixed::types::{I16F16, U8F24};
 
-/// Neurons per packed block: 16 (eight accumulator words) where the core has the registers for them;
-/// 8 on ARMv6-M (the Cortex-M0/M0+ class, recognised by its lack of 32-bit atomics), whose arithmetic
-/// instructions reach only eight low registers.
+/// Neurons per packed block: 8, four accumulator words (16 spilled registers on a Cortex-M4: two blocks
+/// of 8 cost fewer instructions per row than one of 16).
 const BLOCK: usize = 8;
 
 /// Rows a packed block sum can take before a 16-bit lane could carry (`256·255 < 2¹⁶`).
@@ -97,19 +96,26 @@ fn fire_layer<const STOCH: bool>(
     u: &[I16F16],
     lazy: Option<&dyn VarSums>,
 ) {
+    // Locals, not fields behind `&mut`: the random state and the spike count stay in registers.
+    let c = nn.p;
+    let mut rng = nn.rng.clone();
+    let (out, mut n) = (&mut *nn.out, nn.n);
     for (i, &u) in u.iter().enumerate() {
-        let c = &nn.p;
         let o = if STOCH {
-            let r = nn.rng.next_u32();
+            let r = rng.next_u32();
             match c.range.decide(u, r) {
                 Some(o) => o,
-                None => exact_spike(c, u, r, i, lazy),
+                None => exact_spike(&c, u, r, i, lazy),
             }
         } else {
             q::deterministic_spike(u, c.v_th)
         };
-        nn.push(i, o);
+        if o {
+            push_spike(out, &mut n, i);
+        }
     }
+    nn.rng = rng;
+    nn.n = n;
 }
 
 /// Eq. 1 for one neuron: `u ← τ·u + I` (Q16.16, saturating; τ ∈ [0, 1] in every decoded model, so the
@@ -146,38 +152,98 @@ fn add_packed<const WORDS: usize>(even: &mut [u32; WORDS], odd: &mut [u32; WORDS
     add!(1: 0);
 }
 
-/// Membranes of the `4·WORDS` neurons `u` from packed lane sums over the active rows (`rows_from`: the
-/// layer's words from the block's first; rows of `row_words` words; all `rows` rows in range). Not
-/// inlined, like the f32 block sums: the accumulators need the registers. `rows ≤ 256`, so a code sum
-/// lies in `[−2¹⁵, 2¹⁵)` and its current is one shift, exactly [`q::current_from_codes`] (which cannot
-/// saturate there).
+/// Packed lane sums of `4·WORDS` neurons over the active rows: `rows_from` holds the layer's words from
+/// the block's first, rows are `row_words` words apart. Not inlined, like the f32 block sums: the
+/// accumulators need the registers (a call per block costs less than the spills of an inlined loop).
 #[inline(never)]
-fn integrate_packed<const WORDS: usize, I: Iterator<Item = usize>>(
+fn block_sums<const WORDS: usize, I: Iterator<Item = usize>>(
     rows_from: &[u32],
     row_words: usize,
-    rows: usize,
-    c: &FixedStep,
     input: I,
-    u: &mut [I16F16],
-) {
+) -> ([u32; WORDS], [u32; WORDS]) {
     let (mut even, mut odd) = ([0u32; WORDS], [0u32; WORDS]);
     for j in input {
         if let Some(w) = rows_from.get(j * row_words..).and_then(|r| r.get(..WORDS)) {
             add_packed(&mut even, &mut odd, w);
         }
     }
-    let offset = 128 * rows as i32;
-    let (shl, shr) = if c.shift <= 16 {
-        (u32::from(16 - c.shift), 0)
-    } else {
-        (0, u32::from(c.shift - 16))
-    };
-    let tau = c.tau.to_bits();
-    for (u4, (&e, &o)) in u.chunks_exact_mut(4).zip(even.iter().zip(&odd)) {
-        let lanes = [e & 0xFFFF, o & 0xFFFF, e >> 16, o >> 16];
-        for (u, &lane) in u4.iter_mut().zip(&lanes) {
-            integrate(u, tau, ((lane as i32 - offset) << shl) >> shr);
+    (even, odd)
+}
+
+/// [`block_sums`] of 8 neurons when rows are an even number of words: the rows as pairs of words, so
+/// that a row costs one bounds check against the pair count (no subtraction).
+#[inline(never)]
+fn block_sums_pairs<I: Iterator<Item = usize>>(
+    pairs_from: &[[u32; 2]],
+    row_pairs: usize,
+    input: I,
+) -> ([u32; 2], [u32; 2]) {
+    let (mut even, mut odd) = ([0u32; 2], [0u32; 2]);
+    for j in input {
+        if let Some(w) = pairs_from.get(j * row_pairs) {
+            add_packed(&mut even, &mut odd, w);
         }
+    }
+    (even, odd)
+}
+
+/// Membranes of the 4·WORDS neurons `u` from their lane sums (see [`integrate_packed`] for `k`).
+#[inline(always)]
+fn integrate_lanes(
+    even: &[u32],
+    odd: &[u32],
+    (scale, bias, tau): (i32, i32, i32),
+    u: &mut [I16F16],
+) {
+    let cur = |lane: u32| (lane as i32).wrapping_mul(scale).wrapping_add(bias);
+    for (u4, (&e, &o)) in u.chunks_exact_mut(4).zip(even.iter().zip(odd)) {
+        if let [u0, u1, u2, u3] = u4 {
+            integrate(u0, tau, cur(e & 0xFFFF));
+            integrate(u1, tau, cur(o & 0xFFFF));
+            integrate(u2, tau, cur(e >> 16));
+            integrate(u3, tau, cur(o >> 16));
+        }
+    }
+}
+
+/// Membranes of a whole layer (`u.len()` a multiple of 4, codes `mu` as words, `rows ≤ 256` active
+/// rows, all in range, weight shift ≤ 16): blocks of [`BLOCK`] neurons, then one of 4.
+///
+/// A code sum lies in `[−2¹⁵, 2¹⁵)` (`rows ≤ 256`, `|code| ≤ 128`), and the current is that sum times
+/// `2^(16 − shift)`, exactly [`q::current_from_codes`] (which cannot saturate there): computed as
+/// `lane·scale + bias` with `bias = −128·rows·scale` in wrapping arithmetic, exact because the true
+/// value lies in `[−2³¹, 2³¹)`.
+#[inline(never)]
+fn integrate_packed<I: Iterator<Item = usize> + Clone>(
+    mu: &[u32],
+    rows: usize,
+    c: &FixedStep,
+    input: I,
+    u: &mut [I16F16],
+) {
+    let row_words = u.len() / 4;
+    let scale = 1i32 << (16 - c.shift.min(16));
+    let k = (
+        scale,
+        (-128 * rows as i32).wrapping_mul(scale),
+        c.tau.to_bits(),
+    );
+    let (pairs, _) = mu.as_chunks::<2>();
+    let mut blocks = u.chunks_exact_mut(BLOCK);
+    for (b, block) in blocks.by_ref().enumerate() {
+        let (even, odd) = if row_words.is_multiple_of(2) {
+            let from = pairs.get(b..).unwrap_or(&[]);
+            block_sums_pairs(from, row_words / 2, input.clone())
+        } else {
+            block_sums::<2, _>(mu.get(2 * b..).unwrap_or(&[]), row_words, input.clone())
+        };
+        integrate_lanes(&even, &odd, k, block);
+    }
+    let rest = blocks.into_remainder();
+    if !rest.is_empty() {
+        let from = mu.get(row_words - rest.len() / 4..).unwrap_or(&[]);
+        let (even, odd) = block_sums::<1, _>(from, row_words, input);
+        integrate_lanes(&even, &odd, k, rest);
     }
 }
 
@@ -211,13 +277,13 @@ fn integrate_bytes<const B: usize, I: Iterator<Item = usize>>(
 }
 
 /// Eq. 1 for every neuron of a fixed layer: packed sums when the codes are 4-aligned words, rows whole
-/// words (`n_out` a multiple of 4) and at most [`MAX_PACKED_ROWS`] rows are active, all in range (blocks
+/// words (`n_out` a multiple of 4), the weight shift at most 16 (weights up to ≈ 2⁻⁹ and more) and at most [`MAX_PACKED_ROWS`] rows are active, all in range (blocks
 /// of [`BLOCK`] neurons, then 8, then 4); per byte otherwise (blocks of 8, then single neurons). The
 /// same currents either way.
 fn integrate_layer<I: Iterator<Item = usize> + Clone>(
     c: &FixedStep,
     layer: &LayerView<'_>,
-    n_active: usize,
+    (n_active, in_range): (usize, bool),
     input: I,
     u: &mut [I16F16],
 ) {
@@ -225,36 +291,15 @@ fn integrate_layer<I: Iterator<Item = usize> + Clone>(
     let words = layer.mu_code_words().filter(|_| {
         n_out == layer.n_out()
             && n_out.is_multiple_of(4)
+            && c.shift <= 16
             && n_active <= MAX_PACKED_ROWS
-            && input.clone().all(|j| j < layer.n_in())
+            && in_range
     });
-    let mut i0 = 0;
-    let mut rest = u;
     match words {
-        Some(mu) => {
-            let row_words = n_out / 4;
-            while !rest.is_empty() {
-                let n = if rest.len() >= BLOCK {
-                    BLOCK
-                } else if rest.len() >= 8 {
-                    8
-                } else {
-                    4
-                };
-                let (block, tail) = rest.split_at_mut(n.min(rest.len()));
-                let from = mu.get(i0 / 4..).unwrap_or(&[]);
-                let inp = input.clone();
-                match n {
-                    16 => integrate_packed::<4, _>(from, row_words, n_active, c, inp, block),
-                    8 => integrate_packed::<2, _>(from, row_words, n_active, c, inp, block),
-                    _ => integrate_packed::<1, _>(from, row_words, n_active, c, inp, block),
-                }
-                i0 += block.len();
-                rest = tail;
-            }
-        }
+        Some(mu) => integrate_packed(mu, n_active, c, input, u),
         None => {
             let mu = layer.raw().0;
+            let (mut i0, mut rest) = (0, u);
             while !rest.is_empty() {
                 let (block, tail) = rest.split_at_mut(if rest.len() >= 8 { 8 } else { 1 });
                 match block.len() {
@@ -294,7 +339,11 @@ impl Potential for I16F16 {
         rng: &mut Xoshiro128PlusPlus,
     ) -> usize {
         let n_out = layer.n_out().min(u.len());
-        let n_active = input.clone().count();
+        // One pass over the active rows: their count, and whether all are in range (they always are for
+        // an engine's layers; the packed sums rely on it).
+        let (n_active, in_range) = input
+            .clone()
+            .fold((0usize, true), |(n, ok), j| (n + 1, ok && j < layer.n_in()));
         let stoch = mode == Mode::Stochastic;
         let var = layer.raw().1.filter(|_| stoch);
         let sq = q::SigmaSquares::new(p.base_sigma, p.sigma_floor);
@@ -332,7 +381,7 @@ impl Potential for I16F16 {
         };
         let u = u.get_mut(..n_out).unwrap_or(&mut []);
         zero_spiked(u, prev_spikes);
-        integrate_layer(&nn.p, layer, n_active, input, u);
+        integrate_layer(&nn.p, layer, (n_active, in_range), input, u);
         if stoch {
             fire_layer::<true>(&mut nn, u, lazy.as_ref().map(|l| l as &dyn VarSums));
         } else {
