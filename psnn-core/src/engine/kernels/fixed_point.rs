@@ -17,9 +17,13 @@ use crate::model::{FixedParams, LayerView, Model, Numeric};
 use crate::rng::{Rng, Xoshiro128PlusPlus};
 use fixed::types::{I16F16, U8F24};
 
-/// Neurons per packed block: 8, four accumulator words (16 spilled registers on a Cortex-M4: two blocks
-/// of 8 cost fewer instructions per row than one of 16).
+/// Neurons per packed block: 8, four accumulator words.
 const BLOCK: usize = 8;
+
+/// Whether the packed path also takes blocks of 16 neurons: on ARMv6-M (the Cortex-M0/M0+ class,
+/// recognised by its lack of 32-bit atomics), measured faster there; on a Cortex-M4 two blocks of 8
+/// cost fewer instructions per row than one of 16, whose accumulators spill.
+const WIDE: bool = cfg!(all(target_arch = "arm", not(target_has_atomic = "32")));
 
 /// Rows a packed block sum can take before a 16-bit lane could carry (`256·255 < 2¹⁶`).
 const MAX_PACKED_ROWS: usize = 256;
@@ -170,17 +174,17 @@ fn block_sums<const WORDS: usize, I: Iterator<Item = usize>>(
     (even, odd)
 }
 
-/// [`block_sums`] of 8 neurons when rows are an even number of words: the rows as pairs of words, so
-/// that a row costs one bounds check against the pair count (no subtraction).
+/// [`block_sums`] of `4·WORDS` neurons when rows are a multiple of `WORDS` words: the rows as chunks of
+/// `WORDS` words, so that a row costs one bounds check against the chunk count (no subtraction).
 #[inline(never)]
-fn block_sums_pairs<I: Iterator<Item = usize>>(
-    pairs_from: &[[u32; 2]],
-    row_pairs: usize,
+fn block_sums_chunks<const WORDS: usize, I: Iterator<Item = usize>>(
+    chunks_from: &[[u32; WORDS]],
+    row_chunks: usize,
     input: I,
-) -> ([u32; 2], [u32; 2]) {
-    let (mut even, mut odd) = ([0u32; 2], [0u32; 2]);
+) -> ([u32; WORDS], [u32; WORDS]) {
+    let (mut even, mut odd) = ([0u32; WORDS], [0u32; WORDS]);
     for j in input {
-        if let Some(w) = pairs_from.get(j * row_pairs) {
+        if let Some(w) = chunks_from.get(j * row_chunks) {
             add_packed(&mut even, &mut odd, w);
         }
     }
@@ -228,16 +232,32 @@ fn integrate_packed<I: Iterator<Item = usize> + Clone>(
         (-128 * rows as i32).wrapping_mul(scale),
         c.tau.to_bits(),
     );
+    let mut i0 = 0;
+    let mut rest = u;
+    // Blocks of 16 on ARMv6-M where rows are whole chunks of 4 words (its per-row overhead outweighs the
+    // spills of eight accumulators); else of 8 (pairs of words, or single words).
+    if WIDE && row_words.is_multiple_of(4) {
+        let (quads, _) = mu.as_chunks::<4>();
+        let mut blocks = rest.chunks_exact_mut(16);
+        for (b, block) in blocks.by_ref().enumerate() {
+            let from = quads.get(b..).unwrap_or(&[]);
+            let (even, odd) = block_sums_chunks(from, row_words / 4, input.clone());
+            integrate_lanes(&even, &odd, k, block);
+            i0 += 16;
+        }
+        rest = blocks.into_remainder();
+    }
     let (pairs, _) = mu.as_chunks::<2>();
-    let mut blocks = u.chunks_exact_mut(BLOCK);
-    for (b, block) in blocks.by_ref().enumerate() {
+    let mut blocks = rest.chunks_exact_mut(BLOCK);
+    for block in blocks.by_ref() {
         let (even, odd) = if row_words.is_multiple_of(2) {
-            let from = pairs.get(b..).unwrap_or(&[]);
-            block_sums_pairs(from, row_words / 2, input.clone())
+            let from = pairs.get(i0 / 8..).unwrap_or(&[]);
+            block_sums_chunks(from, row_words / 2, input.clone())
         } else {
-            block_sums::<2, _>(mu.get(2 * b..).unwrap_or(&[]), row_words, input.clone())
+            block_sums::<2, _>(mu.get(i0 / 4..).unwrap_or(&[]), row_words, input.clone())
         };
         integrate_lanes(&even, &odd, k, block);
+        i0 += BLOCK;
     }
     let rest = blocks.into_remainder();
     if !rest.is_empty() {
@@ -283,7 +303,7 @@ fn integrate_bytes<const B: usize, I: Iterator<Item = usize>>(
 fn integrate_layer<I: Iterator<Item = usize> + Clone>(
     c: &FixedStep,
     layer: &LayerView<'_>,
-    (n_active, in_range): (usize, bool),
+    n_active: usize,
     input: I,
     u: &mut [I16F16],
 ) {
@@ -293,7 +313,6 @@ fn integrate_layer<I: Iterator<Item = usize> + Clone>(
             && n_out.is_multiple_of(4)
             && c.shift <= 16
             && n_active <= MAX_PACKED_ROWS
-            && in_range
     });
     match words {
         Some(mu) => integrate_packed(mu, n_active, c, input, u),
@@ -339,11 +358,10 @@ impl Potential for I16F16 {
         rng: &mut Xoshiro128PlusPlus,
     ) -> usize {
         let n_out = layer.n_out().min(u.len());
-        // One pass over the active rows: their count, and whether all are in range (they always are for
-        // an engine's layers; the packed sums rely on it).
-        let (n_active, in_range) = input
-            .clone()
-            .fold((0usize, true), |(n, ok), j| (n + 1, ok && j < layer.n_in()));
+        // Every active row is in range: the engine checks the first layer's inputs (`StepError`), and a
+        // later layer's inputs are the previous layer's spikes, below its width (the model's shapes
+        // chain). The packed sums count on it (`bias`); a row out of range would only be skipped.
+        let n_active = input.clone().count();
         let stoch = mode == Mode::Stochastic;
         let var = layer.raw().1.filter(|_| stoch);
         let sq = q::SigmaSquares::new(p.base_sigma, p.sigma_floor);
@@ -381,7 +399,7 @@ impl Potential for I16F16 {
         };
         let u = u.get_mut(..n_out).unwrap_or(&mut []);
         zero_spiked(u, prev_spikes);
-        integrate_layer(&nn.p, layer, (n_active, in_range), input, u);
+        integrate_layer(&nn.p, layer, n_active, input, u);
         if stoch {
             fire_layer::<true>(&mut nn, u, lazy.as_ref().map(|l| l as &dyn VarSums));
         } else {

@@ -197,6 +197,13 @@ impl SigmaRange {
         if self.far.silent(u, r) {
             return Some(false);
         }
+        self.decide_near(u, r)
+    }
+
+    /// [`SigmaRange::decide`] without its far-below test: the range decision proper.
+    #[inline(always)]
+    #[must_use]
+    pub fn decide_near(&self, u: I16F16, r: u32) -> Option<bool> {
         if !self.usable {
             return None;
         }
