@@ -20,6 +20,9 @@ echo "== host tests"
 cargo test --workspace
 cargo test -p psnn-core --features fast-math
 
+echo "== fuzzing, bounded (fuzz/README.md; the long run is documented there)"
+cargo run -q -p psnn-fuzz --profile fuzz -- all --seconds 5
+
 echo "== no_std builds (the sysroots have no std: building is the proof)"
 cargo build -p psnn-core --target thumbv7em-none-eabihf
 cargo build -p psnn-core --target thumbv6m-none-eabi

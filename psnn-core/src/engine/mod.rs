@@ -456,4 +456,6 @@ pub fn argmax(counts: &[u16]) -> usize {
 #[cfg(test)]
 mod tests;
 #[cfg(test)]
+mod tests_contract;
+#[cfg(test)]
 mod tests_fixed;

@@ -89,6 +89,8 @@ pub enum DecodeError {
     BadCrc,
     /// Unknown numeric tag in the header.
     UnknownNumeric(u8),
+    /// The header's reserved byte (offset 7) is not 0: a file of a layout this decoder does not know.
+    ReservedByte(u8),
     /// The postcard body does not parse (cut short or garbled).
     Malformed,
     /// A version-2 pad field is longer than 3 bytes, not zero, or does not align its array.
@@ -103,9 +105,11 @@ pub enum DecodeError {
     ShapeMismatch,
     /// A weight or variance array has the wrong byte length for its shape.
     BadLength,
-    /// Neuron parameters are not finite or negative where they must not be.
+    /// Neuron parameters outside the numeric contract ([`NeuronParams::is_valid`]; fixed models: τ
+    /// outside `[0, 1]`, σ₀ or σ_floor negative).
     InvalidParams,
-    /// A weight or variance is NaN or infinite (f32 models), or a fixed shift is out of range.
+    /// A weight or variance outside the numeric contract (f32 models: NaN, ±∞, `|w| > 2¹⁶`, `σ² < 0` or
+    /// `σ² > 2¹⁶`), or a fixed shift out of range.
     InvalidValue,
 }
 
@@ -122,6 +126,9 @@ impl core::fmt::Display for DecodeError {
             }
             DecodeError::BadCrc => f.write_str("model CRC-32 mismatch (corrupted bytes)"),
             DecodeError::UnknownNumeric(t) => write!(f, "unknown numeric tag {t}"),
+            DecodeError::ReservedByte(b) => {
+                write!(f, "reserved header byte is {b}, not 0 (unknown file layout)")
+            }
             DecodeError::Malformed => f.write_str("model body malformed"),
             DecodeError::BadPadding => f.write_str("model array padding invalid"),
             DecodeError::TrailingBytes => f.write_str("trailing bytes after model body"),
@@ -132,7 +139,9 @@ impl core::fmt::Display for DecodeError {
             DecodeError::ShapeMismatch => f.write_str("layer shapes do not chain"),
             DecodeError::BadLength => f.write_str("weight array length does not match its shape"),
             DecodeError::InvalidParams => f.write_str("invalid neuron parameters"),
-            DecodeError::InvalidValue => f.write_str("non-finite weight or out-of-range scale"),
+            DecodeError::InvalidValue => {
+                f.write_str("weight or variance outside the numeric contract, or bad scale")
+            }
         }
     }
 }
@@ -279,6 +288,9 @@ impl<'a> Model<'a> {
             1 => Numeric::Fixed,
             t => return Err(DecodeError::UnknownNumeric(t)),
         };
+        if head[7] != 0 {
+            return Err(DecodeError::ReservedByte(head[7]));
+        }
         let (bh, mut body): (BodyHead, &[u8]) =
             postcard::take_from_bytes(body).map_err(|_| DecodeError::Malformed)?;
         let n_layers = usize::from(bh.n_layers);

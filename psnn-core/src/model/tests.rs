@@ -126,6 +126,13 @@ fn header_errors() {
         Model::decode(&b).unwrap_err(),
         DecodeError::UnknownNumeric(7)
     );
+    // The reserved byte: 0 in every file (the golden files too); anything else is refused.
+    let mut b = bytes.clone();
+    b[7] = 1;
+    fix_crc(&mut b);
+    assert_eq!(Model::decode(&b).unwrap_err(), DecodeError::ReservedByte(1));
+    assert_eq!(GOLDEN_V1[7], 0);
+    assert_eq!(GOLDEN_V2[7], 0);
     // A body cut short behind a valid CRC.
     let mut b = bytes[..bytes.len() - 10].to_vec();
     fix_crc(&mut b);
@@ -139,6 +146,7 @@ fn header_errors() {
         DecodeError::BadCrc,
         DecodeError::UnsupportedVersion(9),
         DecodeError::Malformed,
+        DecodeError::ReservedByte(1),
     ] {
         assert!(!std::format!("{e}").is_empty());
     }
