@@ -141,7 +141,8 @@ def main():
             profile(elf, f"{elf}.hist", top)
 
     md = "--markdown" in sys.argv
-    print(f"assets: {assets}")
+    shown = os.path.relpath(assets, os.path.dirname(HERE)) if assets.startswith(os.path.dirname(HERE)) else assets
+    print(f"assets: {shown} (`python3 firmware/footprint.py`)")
     print()
     print("| build | flash total | model | test windows | code + consts | static RAM | peak stack | engine state |")
     print("|---|---|---|---|---|---|---|---|")

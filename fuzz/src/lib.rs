@@ -87,7 +87,7 @@ pub fn run_one(target: &dyn Target, input: &[u8]) -> Result<u64, String> {
     })
 }
 
-/// SplitMix64: the mutation stream.
+/// The mutation stream: SplitMix64 (psnn-core's seed expander).
 pub struct Rng(u64);
 
 impl Rng {
@@ -96,16 +96,12 @@ impl Rng {
         Rng(seed)
     }
     /// Next 64 random bits.
-    pub fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+    pub fn next_u64(&mut self) -> u64 {
+        psnn_core::rng::splitmix64(&mut self.0)
     }
     /// Uniform in `0..n` (`n > 0`).
     pub fn below(&mut self, n: usize) -> usize {
-        (self.next() % n as u64) as usize
+        (self.next_u64() % n as u64) as usize
     }
 }
 
@@ -151,7 +147,7 @@ pub fn mutate(rng: &mut Rng, input: &mut Vec<u8>, other: &[u8], max_len: usize) 
             4 if len < max_len => {
                 let k = rng.below(len + 1);
                 let n = 1 + rng.below(8);
-                let fill: Vec<u8> = (0..n).map(|_| rng.next() as u8).collect();
+                let fill: Vec<u8> = (0..n).map(|_| rng.next_u64() as u8).collect();
                 input.splice(k..k, fill);
             }
             5 if len > 1 => {
@@ -173,7 +169,7 @@ pub fn mutate(rng: &mut Rng, input: &mut Vec<u8>, other: &[u8], max_len: usize) 
                 input.extend_from_slice(&other[from..]);
             }
             _ if len > 0 => input.truncate(rng.below(len)),
-            _ => input.push(rng.next() as u8),
+            _ => input.push(rng.next_u64() as u8),
         }
     }
     input.truncate(max_len);

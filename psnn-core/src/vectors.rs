@@ -12,6 +12,7 @@
 //! ```
 
 /// Why a vector file was rejected.
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum VectorError {

@@ -20,6 +20,7 @@ use crate::rng::Xoshiro128PlusPlus;
 use rand_core::SeedableRng;
 
 /// Firing rule.
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Mode {
     /// Eq. 5: `o ~ Bernoulli(ρ)` from the PRNG (the paper's network).
@@ -29,6 +30,7 @@ pub enum Mode {
 }
 
 /// Why an engine cannot run a model.
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum EngineError {
@@ -56,6 +58,7 @@ impl core::fmt::Display for EngineError {
 impl core::error::Error for EngineError {}
 
 /// Why an input step was rejected (the state is unchanged).
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum StepError {

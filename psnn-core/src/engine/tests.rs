@@ -83,8 +83,8 @@ fn hand_worked_trace_fixed() {
     check_tiny_trace::<I16F16>();
 }
 
-/// The CORE CONTRACT written out densely (as the trainer does): the engine must match it bit for bit,
-/// including the PRNG word order.
+/// The core contract (crate docs, "Core contract") written out densely, as the trainer does: the engine
+/// must match it bit for bit, including the random stream's word order.
 #[cfg(not(feature = "fast-math"))]
 fn contract_forward(
     m: &OwnedModel,

@@ -211,7 +211,11 @@ fn models_just_outside_are_refused() {
     let tau = varint(crate::testutil::PARAMS.tau.to_bits());
     for to in [1.0001f32, -0.1, f32::NAN] {
         let b = patched_bytes(&bytes, &tau, &varint(to.to_bits()));
-        assert_eq!(Model::decode(&b).unwrap_err(), DecodeError::InvalidParams, "τ = {to}");
+        assert_eq!(
+            Model::decode(&b).unwrap_err(),
+            DecodeError::InvalidParams,
+            "τ = {to}"
+        );
     }
     let encode_err = |m: &OwnedModel| {
         m.with_parts(|p| {
@@ -226,12 +230,32 @@ fn models_just_outside_are_refused() {
     m.heads[0].var.as_mut().unwrap()[1] = just_above;
     assert_eq!(encode_err(&m), EncodeError::InvalidValue);
     for params in [
-        NeuronParams { tau: 1.0001, ..crate::testutil::PARAMS },
-        NeuronParams { base_sigma: 0.0, sigma_floor: 0.0, ..crate::testutil::PARAMS },
-        NeuronParams { base_sigma: 0.0, sigma_floor: MIN_SIGMA * 0.99, ..crate::testutil::PARAMS },
-        NeuronParams { lambda: just_above, ..crate::testutil::PARAMS },
-        NeuronParams { v_th: -just_above, ..crate::testutil::PARAMS },
-        NeuronParams { base_sigma: just_above, ..crate::testutil::PARAMS },
+        NeuronParams {
+            tau: 1.0001,
+            ..crate::testutil::PARAMS
+        },
+        NeuronParams {
+            base_sigma: 0.0,
+            sigma_floor: 0.0,
+            ..crate::testutil::PARAMS
+        },
+        NeuronParams {
+            base_sigma: 0.0,
+            sigma_floor: MIN_SIGMA * 0.99,
+            ..crate::testutil::PARAMS
+        },
+        NeuronParams {
+            lambda: just_above,
+            ..crate::testutil::PARAMS
+        },
+        NeuronParams {
+            v_th: -just_above,
+            ..crate::testutil::PARAMS
+        },
+        NeuronParams {
+            base_sigma: just_above,
+            ..crate::testutil::PARAMS
+        },
     ] {
         let mut m = base();
         m.params = params;

@@ -12,6 +12,7 @@ use crate::crc::crc32;
 use fixed::types::I16F16;
 
 /// Why a model cannot be encoded.
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum EncodeError {

@@ -34,6 +34,7 @@ pub const MAX_HEADS: usize = 8;
 pub const HEADER_LEN: usize = 8;
 
 /// Numeric representation of a model file.
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Numeric {
     /// f32 weights and variances, little-endian IEEE-754.
@@ -76,6 +77,7 @@ pub struct ModelParts<'a> {
 }
 
 /// Why bytes are not a usable model. Every malformed input maps to one of these; decoding never panics.
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum DecodeError {
@@ -127,7 +129,10 @@ impl core::fmt::Display for DecodeError {
             DecodeError::BadCrc => f.write_str("model CRC-32 mismatch (corrupted bytes)"),
             DecodeError::UnknownNumeric(t) => write!(f, "unknown numeric tag {t}"),
             DecodeError::ReservedByte(b) => {
-                write!(f, "reserved header byte is {b}, not 0 (unknown file layout)")
+                write!(
+                    f,
+                    "reserved header byte is {b}, not 0 (unknown file layout)"
+                )
             }
             DecodeError::Malformed => f.write_str("model body malformed"),
             DecodeError::BadPadding => f.write_str("model array padding invalid"),

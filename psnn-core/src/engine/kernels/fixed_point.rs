@@ -78,7 +78,7 @@ impl<I: Iterator<Item = usize> + Clone> VarSums for LazyCodes<'_, I> {
                 let c = self
                     .var
                     .get(k / 2)
-                    .map_or(15, |&b| if k % 2 == 0 { b & 15 } else { b >> 4 });
+                    .map_or(15, |&b| if k.is_multiple_of(2) { b & 15 } else { b >> 4 });
                 vs = vs.saturating_add(var_of(c));
             }
         }
