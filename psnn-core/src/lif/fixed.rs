@@ -167,7 +167,7 @@ pub fn inv_sigma(s2: u32) -> InvSigma {
 
 /// Eq. 4 in fixed point: `ρ = logistic((u − V_th)·σ⁻¹)` as Q0.24, with σ⁻¹ from [`escape_inv_sigma`].
 /// `|Δu|` is cut to its top 15 significant bits, multiplied by the 17-bit mantissa in 32 bits and
-/// shifted ([`z_bits`]); `|z| ≥ 16` saturates. σ = 0 gives the step function (1 above threshold, ½ at it,
+/// shifted; `|z| ≥ 16` saturates. σ = 0 gives the step function (1 above threshold, ½ at it,
 /// 0 below).
 #[inline(always)]
 #[must_use]
