@@ -75,10 +75,13 @@ impl<I: Iterator<Item = usize> + Clone> VarSums for LazyCodes<'_, I> {
         } else {
             for j in self.input.clone() {
                 let k = j * n_out + i;
-                let c = self
-                    .var
-                    .get(k / 2)
-                    .map_or(15, |&b| if k.is_multiple_of(2) { b & 15 } else { b >> 4 });
+                let c = self.var.get(k / 2).map_or(15, |&b| {
+                    if k.is_multiple_of(2) {
+                        b & 15
+                    } else {
+                        b >> 4
+                    }
+                });
                 vs = vs.saturating_add(var_of(c));
             }
         }
