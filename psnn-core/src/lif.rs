@@ -184,7 +184,7 @@ pub fn deterministic_spike(u: f32, v_th: f32) -> bool {
 
 /// micromath's `exp` in [`firing_probability`], selected by the f32 engine when the `fast-math` feature
 /// is on. Not bit-identical to the trainer: the test below measures `|ρ_fast − ρ_libm| < 2·10⁻³`.
-/// σ keeps libm's `sqrtf`: micromath's `sqrt` was measured at 6 % relative error (also asserted below).
+/// σ keeps the exact root: micromath's `sqrt` is off by several percent (also asserted below).
 pub mod fast {
     use micromath::F32Ext;
 
@@ -193,9 +193,15 @@ pub mod fast {
     /// [`super::firing_probability`] with micromath's `exp`.
     #[inline(always)]
     #[must_use]
+    ///
+    /// The exponent is clamped to `[−87, 88]`, inside micromath's range (beyond it its `exp` asserts in
+    /// debug builds and returns arbitrary values in release builds); ρ there is 0 or 1 to f32 precision.
     pub fn firing_probability(u: f32, v_th: f32, sigma: f32) -> f32 {
         let z = (u - v_th) / sigma;
-        1.0 / (1.0 + F32Ext::exp(-z))
+        // `max`/`min`, not `clamp`: NaN maps to a finite value instead of panicking.
+        #[allow(clippy::manual_clamp)]
+        let x = (-z).max(-87.0).min(88.0);
+        1.0 / (1.0 + F32Ext::exp(x))
     }
 }
 

@@ -95,6 +95,19 @@ pub fn variance_from_code(e0: u8, code: u8) -> U8F24 {
     U8F24::from_bits(if sh >= 32 { 0 } else { mant >> sh })
 }
 
+/// [`variance_from_code`] as a table over `e = e0 + code` (`code < 15`): `VARIANCE_Q24[e]` is the σ² of
+/// exponent `e` in Q8.24 bits, 0 from `e = 64` on (and beyond the table). No per-step set-up.
+pub const VARIANCE_Q24: [u32; 64] = {
+    let mut t = [0u32; 64];
+    let mut e = 0;
+    while e < 64 {
+        let mant: u32 = if e & 1 == 0 { ONE_Q24 } else { 11_863_283 };
+        t[e] = mant >> (e >> 1);
+        e += 1;
+    }
+    t
+};
+
 /// `σ⁻¹` as `m·2^e`-style scale for [`firing_probability`]: `z_bits = |Δu_bits|·m·2^shift` (see
 /// [`inv_sigma`]). `m = 0` encodes σ = 0 (the step function).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -476,6 +489,17 @@ pub(crate) mod tests {
         assert_eq!(variance_from_code(1, 1), U8F24::from_num(0.5));
         assert!((variance_from_code(0, 1).to_num::<f64>() - 0.5f64.sqrt()).abs() < 1e-7);
         assert_eq!(variance_from_code(0, 15), U8F24::ZERO);
+        for e0 in 0..=255u8 {
+            for c in 0..15u8 {
+                let e = usize::from(e0) + usize::from(c);
+                let table = VARIANCE_Q24.get(e).copied().unwrap_or(0);
+                assert_eq!(
+                    table,
+                    variance_from_code(e0, c).to_bits(),
+                    "e0 {e0} code {c}"
+                );
+            }
+        }
         assert_eq!(variance_from_code(255, 14), U8F24::ZERO);
     }
 

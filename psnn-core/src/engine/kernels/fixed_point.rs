@@ -52,18 +52,21 @@ struct LazyCodes<'v, I> {
     var: &'v [u8],
     n_out: usize,
     e0: u8,
-    /// σ² of each code, built at the first sum of the step (most steps need none).
-    lut: core::cell::OnceCell<[u32; 16]>,
     input: I,
 }
 
 impl<I: Iterator<Item = usize> + Clone> VarSums for LazyCodes<'_, I> {
     fn sum(&self, i: usize) -> u32 {
         let n_out = self.n_out;
-        let lut = self.lut.get_or_init(|| {
-            core::array::from_fn(|c| q::variance_from_code(self.e0, c as u8).to_bits())
-        });
-        let var_of = |c: u8| lut[usize::from(c & 15)];
+        // [`q::variance_from_code`] by its table: code 15 is σ² = 0.
+        let e0 = usize::from(self.e0);
+        let var_of = |c: u8| match c {
+            15.. => 0,
+            c => q::VARIANCE_Q24
+                .get(e0 + usize::from(c))
+                .copied()
+                .unwrap_or(0),
+        };
         let mut vs = 0u32;
         if n_out.is_multiple_of(2) {
             // Rows start on a byte: neuron i is nibble (i & 1) of byte i/2 of every row.
@@ -385,7 +388,6 @@ impl Potential for I16F16 {
             var,
             n_out: layer.n_out(),
             e0: layer.var_e0(),
-            lut: core::cell::OnceCell::new(),
             input: input.clone(),
         });
         let mut nn = Neurons {
