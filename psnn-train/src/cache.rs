@@ -25,7 +25,11 @@ pub fn run_code_version(method: &str) -> String {
     } else {
         env!("PSNN_SRC_HASH")
     };
-    format!("{}+src:{src}", env!("CARGO_PKG_VERSION"))
+    format!(
+        "{}+src:{src}+kernels:{:016x}",
+        env!("CARGO_PKG_VERSION"),
+        psnn_kernels::CODE_HASH
+    )
 }
 
 /// Everything that determines a run's result.

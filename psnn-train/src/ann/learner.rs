@@ -10,6 +10,7 @@ use super::vcl::Gaussian;
 use crate::data::{Sample, SpikeTrain, TaskData};
 use crate::learner::{ContinualLearner, Progress};
 use crate::optim::{Adam, AdamConfig};
+use psnn_kernels::ThreadBudget;
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use rayon::prelude::*;
@@ -99,6 +100,7 @@ pub struct AnnLearner {
     /// Point-estimate heads (unused by VCL).
     heads: Vec<Vec<f32>>,
     cache: TrunkCache,
+    threads: ThreadBudget,
     ewc: Vec<EwcAnchor>,
     si: Option<SynapticIntelligence>,
     vcl: Option<VclState>,
@@ -135,10 +137,18 @@ impl AnnLearner {
             },
             heads: Vec::new(),
             cache: TrunkCache::default(),
+            threads: ThreadBudget::default(),
             ewc: Vec::new(),
             si: (method == Method::Si).then(|| SynapticIntelligence::new(shape.len())),
             vcl,
         }
+    }
+
+    /// Let the trunk's kernels split their work across threads as `threads` says (speed only: the
+    /// results are the same bits either way).
+    pub fn set_threads(&mut self, threads: ThreadBudget) {
+        self.threads = threads;
+        self.cache = TrunkCache::with_threads(threads);
     }
 
     /// The method.
@@ -473,7 +483,7 @@ impl AnnLearner {
         let c = head.len() / (hd + 1);
         xs.par_chunks(PREDICT_CHUNK)
             .flat_map_iter(|chunk| {
-                let mut cache = TrunkCache::default();
+                let mut cache = TrunkCache::with_threads(self.threads);
                 let last = cache
                     .forward_with(
                         &self.shape,

@@ -4,10 +4,8 @@
 
 pub mod config;
 pub mod ewc;
-pub mod gemm;
 pub mod head;
 pub mod learner;
-pub mod packed;
 pub mod si;
 #[cfg(test)]
 mod tests;

@@ -8,9 +8,10 @@
 //! is spare), and all buffers are reused across batches.
 //! Activations are stored time-major (row `t·B + b`) so every per-step block is contiguous.
 
-use super::gemm::{gemm_par_cols, gemm_par_rows, Op};
-use super::packed::PackedRhs;
 use crate::data::SpikeTrain;
+use psnn_kernels::gemm::{gemm_par_cols, gemm_par_rows, Op};
+use psnn_kernels::packed::PackedRhs;
+use psnn_kernels::ThreadBudget;
 use rand::{Rng, RngExt};
 
 /// Fixed number of row blocks for the big products (independent of the thread count: determinism).
@@ -245,8 +246,8 @@ pub struct TrunkCache {
     /// `W_h` packed for the forward steps, `W_hᵀ` for the backward steps (once per pass).
     wh: PackedRhs,
     wh_t: PackedRhs,
-    /// Split the recurrence into two row groups: `None` = when the pool has a spare thread.
-    split_rows: Option<bool>,
+    /// Whether to split the recurrence into two row groups.
+    threads: ThreadBudget,
 }
 
 fn resize(v: &mut Vec<f32>, n: usize) {
@@ -254,13 +255,18 @@ fn resize(v: &mut Vec<f32>, n: usize) {
 }
 
 impl TrunkCache {
+    /// An empty cache whose recurrence splits into two row groups as `threads` says.
+    pub fn with_threads(threads: ThreadBudget) -> Self {
+        Self {
+            threads,
+            ..Self::default()
+        }
+    }
+
     /// Rows of the first of two row groups that run the recurrence of a batch of `b` side by side;
     /// 0 = one group.
     fn group_split(&self, b: usize) -> usize {
-        let split = b > 1
-            && self
-                .split_rows
-                .unwrap_or_else(crate::parallel::spare_threads);
+        let split = b > 1 && self.threads.split();
         if split {
             b / 2
         } else {
@@ -613,7 +619,7 @@ mod tests {
                 .collect();
             let run = |split: bool| {
                 let mut c = TrunkCache {
-                    split_rows: Some(split),
+                    threads: ThreadBudget::Fixed(split),
                     ..TrunkCache::default()
                 };
                 let h = c.forward(&s, &w, &refs, 12).to_vec();

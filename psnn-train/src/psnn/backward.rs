@@ -12,8 +12,8 @@
 use super::config::PsnnConfig;
 use super::forward::{ActiveSource, Forward, LayerTape};
 use super::network::{Layer, Network};
-use crate::ann::gemm::{gemm, Op};
 use crate::data::SpikeTrain;
+use psnn_kernels::gemm::{gemm, Op};
 
 /// Gradient of one layer: w.r.t. μ and (Gaussian layers) w.r.t. σ² (not log σ²).
 #[derive(Clone, Debug, Default, PartialEq)]

@@ -1,4 +1,4 @@
-//! Dense products for the ANN baselines: `C = α·op(A)·op(B) + β·C` on row-major f32 slices.
+//! Dense products for both model families: `C = α·op(A)·op(B) + β·C` on row-major f32 slices.
 //!
 //! The kernel is `matrixmultiply`'s sgemm (runtime AVX-512 / AVX2 + FMA dispatch) reached through `ndarray`'s safe
 //! `general_mat_mul`, so this crate stays free of `unsafe`. The kernel is single-threaded and its

@@ -6,14 +6,14 @@
 //! column panels of two vectors, and a micro-kernel (AVX-512, or AVX2 + FMA, dispatched at run time
 //! through `pulp`, so this crate stays free of `unsafe`) reads the panels directly.
 //!
-//! The kernel is **bit-identical** to [`super::gemm::gemm`]. Where `matrixmultiply` has a fused kernel
+//! The kernel is **bit-identical** to [`crate::gemm::gemm`]. Where `matrixmultiply` has a fused kernel
 //! (AVX2 + FMA or AVX-512), it computes each element as one fused multiply-add chain over `k` in
 //! order, in blocks of [`KC`], each block added to `C` once. This kernel does the same, and the vector
 //! width does not enter. Without AVX2 + FMA (where `matrixmultiply` does not fuse) the product falls
-//! back to [`super::gemm::gemm`] itself. The one difference is the sign of an exact zero when the
+//! back to [`crate::gemm::gemm`] itself. The one difference is the sign of an exact zero when the
 //! block sum is −0.
 
-use super::gemm::{gemm, Op};
+use crate::gemm::{gemm, Op};
 
 /// Rows per micro-tile (20-row batches and their 10-row halves tile exactly).
 const MR: usize = 5;
@@ -279,7 +279,7 @@ impl Tile<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ann::gemm::tests::pseudo;
+    use crate::gemm::tests::pseudo;
 
     #[test]
     fn packed_product_is_bit_identical_to_gemm() {
