@@ -4,9 +4,9 @@ use std::path::PathBuf;
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use psnn_train::data::neutouch::{load_benchmark, NeuTouchConfig};
-use psnn_train::data::synthetic::{generate, SyntheticConfig};
-use psnn_train::data::Benchmark;
+use psnn_data::neutouch::{load_benchmark, NeuTouchConfig};
+use psnn_data::synthetic::{generate, SyntheticConfig};
+use psnn_data::Benchmark;
 use psnn_train::learner::Progress;
 use psnn_train::methods::MethodConfig;
 use psnn_train::psnn::EvalMode;

@@ -5,10 +5,10 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
-use psnn_train::data::neutouch::{load_benchmark, write_benchmark, NeuTouchConfig};
-use psnn_train::data::stats::{task_stats, ONSET_THRESHOLD};
-use psnn_train::data::synthetic::{generate, SyntheticConfig};
-use psnn_train::data::Benchmark;
+use psnn_data::neutouch::{load_benchmark, write_benchmark, NeuTouchConfig};
+use psnn_data::stats::{task_stats, ONSET_THRESHOLD};
+use psnn_data::synthetic::{generate, SyntheticConfig};
+use psnn_data::Benchmark;
 use psnn_train::metrics::AccuracyMatrix;
 use psnn_train::probe::mlp::{MlpProbe, MlpProbeConfig};
 use psnn_train::probe::{calibrate, features, ProbeConfig, ProbeFeatures};

@@ -4,9 +4,9 @@
 //! Slip) with reduced epochs and is scored by ACC (mean final accuracy) and BWT (Eq. 9).
 
 use clap::Args;
+use psnn_data::synthetic::{generate, SyntheticConfig};
+use psnn_data::Benchmark;
 use psnn_train::ann::{AnnConfig, AnnLearner, Method};
-use psnn_train::data::synthetic::{generate, SyntheticConfig};
-use psnn_train::data::Benchmark;
 use psnn_train::learner::ContinualLearner;
 use psnn_train::protocol::run_sequence;
 use psnn_train::report::figure::{plot_acc, MethodAcc};

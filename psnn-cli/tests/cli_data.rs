@@ -4,8 +4,8 @@
 use std::path::PathBuf;
 use std::process::Command;
 
-use psnn_train::data::neutouch::{load_benchmark, NeuTouchConfig};
-use psnn_train::data::synthetic::{generate, SyntheticConfig};
+use psnn_data::neutouch::{load_benchmark, NeuTouchConfig};
+use psnn_data::synthetic::{generate, SyntheticConfig};
 
 fn cli() -> Command {
     Command::new(env!("CARGO_BIN_EXE_psnn-cli"))

@@ -1,6 +1,6 @@
 //! Development probe: train one PSNN method on the synthetic benchmark, print per-task timing and
 //! the accuracy matrix on a validation carve-out. `cargo run --release --example quick -- METHOD EPOCHS [key=value...]`
-use psnn_train::data::synthetic::{generate, SyntheticConfig};
+use psnn_data::synthetic::{generate, SyntheticConfig};
 use psnn_train::learner::ContinualLearner;
 use psnn_train::psnn::{PsnnConfig, PsnnJoint, PsnnNaive, PsnnVcl};
 use std::time::Instant;

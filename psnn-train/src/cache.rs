@@ -26,9 +26,10 @@ pub fn run_code_version(method: &str) -> String {
         env!("PSNN_SRC_HASH")
     };
     format!(
-        "{}+src:{src}+kernels:{:016x}",
+        "{}+src:{src}+kernels:{:016x}+data:{:016x}",
         env!("CARGO_PKG_VERSION"),
-        psnn_kernels::CODE_HASH
+        psnn_kernels::CODE_HASH,
+        psnn_data::CODE_HASH
     )
 }
 

@@ -7,9 +7,9 @@ use psnn_core::model::{Model, Numeric};
 use psnn_core::EngineError;
 use rayon::prelude::*;
 
-use crate::data::{Sample, SpikeTrain};
 use crate::psnn::trainer::sample_seed;
 use crate::psnn::EvalMode;
+use psnn_data::{Sample, SpikeTrain};
 
 /// A sample's spike train as a psnn-core input window.
 struct TrainWindow<'a>(&'a SpikeTrain);

@@ -14,11 +14,11 @@ use serde_json::{json, Value};
 
 use crate::cache::{code_version, run_code_version, RunCache, RunKey};
 
-use crate::data::{Benchmark, Sample, TaskData};
 use crate::learner::{ContinualLearner, Progress};
 use crate::methods::{self, MethodConfig, UnknownMethod};
 use crate::metrics::{AccuracyMatrix, Summary};
 use crate::psnn::{eval_seed, EvalMode};
+use psnn_data::{Benchmark, Sample, TaskData};
 
 /// What to run.
 #[derive(Clone, Debug)]
@@ -489,7 +489,7 @@ impl Report {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::data::synthetic::{generate, SyntheticConfig};
+    use psnn_data::synthetic::{generate, SyntheticConfig};
 
     #[test]
     fn report_json_has_the_documented_shape_and_device_matches_trainer() {

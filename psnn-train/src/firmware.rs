@@ -6,7 +6,7 @@ use psnn_core::{Engine, Mode, Model};
 use std::fmt::Write as _;
 use std::path::Path;
 
-use crate::data::{Sample, SpikeTrain};
+use psnn_data::{Sample, SpikeTrain};
 
 /// One window to replay on the device.
 #[derive(Clone, Debug, PartialEq, Eq)]

@@ -1,7 +1,7 @@
 //! The contract between continual-learning methods (PSNN, PSNN-VCL, ANN baselines) and the protocol
 //! runner that builds accuracy matrices from them.
 
-use crate::data::{Sample, TaskData};
+use psnn_data::{Sample, TaskData};
 
 /// What a learner reports while it trains (drives the progress display).
 #[derive(Clone, Debug, PartialEq)]

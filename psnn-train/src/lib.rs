@@ -4,7 +4,6 @@
 
 pub mod ann;
 pub mod cache;
-pub mod data;
 pub mod device;
 pub mod experiment;
 pub mod export;

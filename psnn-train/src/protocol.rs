@@ -4,9 +4,9 @@
 use std::fmt;
 use std::str::FromStr;
 
-use crate::data::{Benchmark, Sample, TaskData};
 use crate::learner::{ContinualLearner, Progress};
 use crate::metrics::AccuracyMatrix;
+use psnn_data::{Benchmark, Sample, TaskData};
 
 /// The task sequence, by task name (default `containers,objects,slip`).
 #[derive(Clone, Debug, PartialEq, Eq)]

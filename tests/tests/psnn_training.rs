@@ -2,8 +2,8 @@
 //! model file, and PSNN-VCL forgetting less than PSNN-NAIVE on a small task sequence.
 
 use psnn_core::model::Numeric;
-use psnn_train::data::synthetic::{generate, SyntheticConfig};
-use psnn_train::data::{Benchmark, Sample, SpikeTrain, TaskData};
+use psnn_data::synthetic::{generate, SyntheticConfig};
+use psnn_data::{Benchmark, Sample, SpikeTrain, TaskData};
 use psnn_train::export::{decode_network, encode_network};
 use psnn_train::learner::ContinualLearner;
 use psnn_train::methods::{build, MethodConfig};

@@ -3,7 +3,7 @@
 
 use psnn_core::engine::{Engine, Mode};
 use psnn_core::model::{Model, Numeric};
-use psnn_train::data::{Sample, SpikeTrain};
+use psnn_data::{Sample, SpikeTrain};
 use psnn_train::psnn::forward::{self, Forward};
 use psnn_train::psnn::trainer::predict;
 use psnn_train::psnn::{sample_rng, EvalMode, Network, PsnnConfig};

@@ -95,7 +95,7 @@ impl Default for AnnConfig {
             epochs: 50,
             batch: 20,
             lr: 1e-3,
-            t_steps: crate::data::T_DEFAULT,
+            t_steps: psnn_data::T_DEFAULT,
             forget_bias: 1.0,
             fc_relu: true,
             ewc_lambda: 1000.0,

@@ -7,9 +7,9 @@ use super::head::{cross_entropy, distillation, head_backward, head_forward, init
 use super::si::SynapticIntelligence;
 use super::trunk::{TrunkCache, TrunkShape};
 use super::vcl::Gaussian;
-use crate::data::{Sample, SpikeTrain, TaskData};
 use crate::learner::{ContinualLearner, Progress};
 use crate::optim::{Adam, AdamConfig};
+use psnn_data::{Sample, SpikeTrain, TaskData};
 use psnn_kernels::ThreadBudget;
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};

@@ -1,8 +1,8 @@
 //! End-to-end behaviour of the ANN learners on small, learnable toy tasks.
 
 use super::{AnnConfig, AnnLearner, Method, TrunkShape};
-use crate::data::{Sample, SpikeTrain, TaskData};
 use crate::learner::ContinualLearner;
+use psnn_data::{Sample, SpikeTrain, TaskData};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 

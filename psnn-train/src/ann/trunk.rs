@@ -8,7 +8,7 @@
 //! is spare), and all buffers are reused across batches.
 //! Activations are stored time-major (row `t·B + b`) so every per-step block is contiguous.
 
-use crate::data::SpikeTrain;
+use psnn_data::SpikeTrain;
 use psnn_kernels::gemm::{gemm_par_cols, gemm_par_rows, Op};
 use psnn_kernels::packed::PackedRhs;
 use psnn_kernels::ThreadBudget;

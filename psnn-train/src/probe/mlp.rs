@@ -7,9 +7,9 @@ use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
 
 use super::{features, ProbeFeatures};
-use crate::data::{Sample, TaskData};
 use crate::learner::{ContinualLearner, Progress};
 use crate::optim::{Adam, AdamConfig};
+use psnn_data::{Sample, TaskData};
 
 /// Hyper-parameters of the MLP probe.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -325,8 +325,8 @@ impl ContinualLearner for MlpProbe {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::data::synthetic::{generate, SyntheticConfig};
     use crate::protocol::run_sequence;
+    use psnn_data::synthetic::{generate, SyntheticConfig};
 
     /// The benchmark property the probe exists to check: a shared trunk trained on Container
     /// learns it, then loses a clear part of it after Object and Slip; joint training keeps it.

@@ -1,5 +1,5 @@
 use super::*;
-use crate::data::synthetic::{generate, SyntheticConfig};
+use psnn_data::synthetic::{generate, SyntheticConfig};
 
 #[test]
 fn task_order_parses_any_order_and_subset() {

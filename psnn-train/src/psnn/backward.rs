@@ -12,7 +12,7 @@
 use super::config::PsnnConfig;
 use super::forward::{ActiveSource, Forward, LayerTape};
 use super::network::{Layer, Network};
-use crate::data::SpikeTrain;
+use psnn_data::SpikeTrain;
 use psnn_kernels::gemm::{gemm, Op};
 
 /// Gradient of one layer: w.r.t. μ and (Gaussian layers) w.r.t. σ² (not log σ²).

@@ -125,8 +125,8 @@ pub fn sharpen(net: &mut Network, fisher: &[Vec<f32>], gamma: f32, n_data: usize
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::data::synthetic::{generate, SyntheticConfig};
     use crate::psnn::network::Layer;
+    use psnn_data::synthetic::{generate, SyntheticConfig};
 
     #[test]
     fn sampled_labels_follow_the_softmax() {

@@ -10,7 +10,7 @@ use psnn_core::lif;
 
 use super::config::NeuronParams;
 use super::network::{Layer, Network};
-use crate::data::SpikeTrain;
+use psnn_data::SpikeTrain;
 
 /// Anything that lists the active inputs of a layer per timestep.
 pub trait ActiveSource {

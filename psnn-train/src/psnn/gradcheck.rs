@@ -11,7 +11,7 @@ use super::backward::{sample_gradient, Backward, SampleGrad};
 use super::config::PsnnConfig;
 use super::forward::{self, ActiveSource, Forward};
 use super::network::Network;
-use crate::data::SpikeTrain;
+use psnn_data::SpikeTrain;
 
 struct Params {
     mu: Vec<Vec<f64>>,

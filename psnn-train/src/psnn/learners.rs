@@ -12,8 +12,8 @@ use super::config::PsnnConfig;
 use super::network::Network;
 use super::posterior::Gaussian;
 use super::trainer::{self, Item, KlTerm};
-use crate::data::{Sample, TaskData, N_CHANNELS};
 use crate::learner::{ContinualLearner, Progress};
+use psnn_data::{Sample, TaskData, N_CHANNELS};
 
 fn items(task: &TaskData, head: usize) -> Vec<Item<'_>> {
     task.train

@@ -15,9 +15,9 @@ use super::config::PsnnConfig;
 use super::forward::{self, Forward};
 use super::network::Network;
 use super::posterior::{self, Gaussian};
-use crate::data::Sample;
 use crate::learner::Progress;
 use crate::optim::{Adam, AdamConfig};
+use psnn_data::Sample;
 
 /// One training example routed through a head.
 #[derive(Clone, Copy, Debug)]

@@ -6,7 +6,7 @@ use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 
 use super::mix;
-use crate::data::N_TAXELS;
+use crate::N_TAXELS;
 
 /// Taxels per fingertip pad.
 pub const TAXELS_PER_PAD: usize = 39;

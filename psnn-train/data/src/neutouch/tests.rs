@@ -1,5 +1,5 @@
 use super::*;
-use crate::data::synthetic::{generate, SyntheticConfig};
+use crate::synthetic::{generate, SyntheticConfig};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 const T: usize = 6;

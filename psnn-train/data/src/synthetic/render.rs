@@ -7,7 +7,7 @@
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::RngExt;
 
-use crate::data::{SpikeTrain, N_CHANNELS, N_TAXELS};
+use crate::{SpikeTrain, N_CHANNELS, N_TAXELS};
 
 /// One physical source of events: a spatial map over the taxels and a temporal envelope per polarity.
 pub struct Component {

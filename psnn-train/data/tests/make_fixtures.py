@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
-"""Write the small NeuTouch-layout fixtures the loader tests read (psnn-train/tests/fixtures/).
+"""Write the small NeuTouch-layout fixtures the loader tests read (psnn-train/data/tests/fixtures/).
 
 Run once by hand (needs numpy and torch; CI only reads the committed files):
-    python3 psnn-train/tests/make_fixtures.py
+    python3 psnn-train/data/tests/make_fixtures.py
 
 Every dataset holds N = 10 samples (2 classes x 5, numbered class by class), 78 taxels x 2
 polarities x T = 6 steps, with the known pattern

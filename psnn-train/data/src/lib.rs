@@ -1,7 +1,9 @@
-//! Tactile spike data: the sparse spike-train type every trainer consumes, tasks and benchmarks.
+//! psnn-data: tactile spike data — the sparse spike-train type every trainer consumes, tasks and
+//! benchmarks.
 //!
 //! Spike trains are stored event-wise (per timestep, the sorted list of active channels) because
 //! NeuTouch bins are ~2–13 % dense and every kernel downstream is event-driven.
+#![forbid(unsafe_code)]
 
 use std::path::PathBuf;
 
@@ -192,3 +194,5 @@ pub mod neutouch;
 pub mod split;
 pub mod stats;
 pub mod synthetic;
+
+psnn_build::code_version!();

@@ -5,7 +5,7 @@ use std::io::Write;
 use std::path::Path;
 
 use super::{LoadError, LoadErrorKind};
-use crate::data::{Benchmark, N_TAXELS};
+use crate::{Benchmark, N_TAXELS};
 
 fn io(path: &Path, e: impl std::fmt::Display) -> LoadError {
     LoadError::new(path, LoadErrorKind::Io(e.to_string()))

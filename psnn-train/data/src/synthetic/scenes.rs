@@ -18,7 +18,7 @@ use rand_distr::StandardNormal;
 use super::mix;
 use super::render::Component;
 use super::sensor::{Sensor, TAXELS_PER_PAD};
-use crate::data::N_TAXELS;
+use crate::N_TAXELS;
 
 /// Share of events on channel polarity 1 (raw polarity 0), which outnumbers polarity 0 about 2×.
 const P1_SHARE_PRESS: f32 = 0.77;
