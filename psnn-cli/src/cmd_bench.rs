@@ -2,6 +2,7 @@
 //! peak memory).
 
 use clap::Args;
+use psnn_train::method::MethodId;
 use psnn_train::methods;
 
 use crate::cmd_common::{DataArgs, TrainArgs};
@@ -31,7 +32,8 @@ fn peak_rss_kib() -> Option<u64> {
 pub fn run(a: &BenchCmd) -> Result<(), String> {
     let bench = a.data.load()?;
     let cfg = a.train.method_config();
-    let mut l = methods::build(&a.method, &cfg, a.seed).map_err(|e| e.to_string())?;
+    let method: MethodId = a.method.parse().map_err(|e| format!("{e}"))?;
+    let mut l = methods::build(method, &cfg, a.seed);
     let threads = std::env::var("RAYON_NUM_THREADS").ok().unwrap_or_else(|| {
         std::thread::available_parallelism()
             .map_or(1, |n| n.get())

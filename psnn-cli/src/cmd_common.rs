@@ -8,6 +8,7 @@ use psnn_data::neutouch::{load_benchmark, NeuTouchConfig};
 use psnn_data::synthetic::{generate, SyntheticConfig};
 use psnn_data::Benchmark;
 use psnn_train::learner::Progress;
+use psnn_train::method::{parse_methods, MethodId};
 use psnn_train::methods::MethodConfig;
 use psnn_train::psnn::EvalMode;
 
@@ -149,8 +150,13 @@ pub fn progress_bar(total: u64) -> ProgressBar {
     pb
 }
 
+/// Parse a `--methods` list.
+pub fn methods(list: &str) -> Result<Vec<MethodId>, String> {
+    parse_methods(list).map_err(|e| e.to_string())
+}
+
 /// The message of one progress report.
-pub fn progress_message(method: &str, seed: u64, p: &Progress) -> String {
+pub fn progress_message(method: MethodId, seed: u64, p: &Progress) -> String {
     format!(
         "{method} seed {seed} task {} epoch {}/{} loss {:.4}",
         p.task, p.epoch, p.epochs, p.loss

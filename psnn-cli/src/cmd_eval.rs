@@ -8,10 +8,12 @@ use std::time::Instant;
 use clap::{Args, ValueEnum};
 use psnn_train::cache::RunCache;
 use psnn_train::experiment::{self, ExperimentConfig};
-use psnn_train::methods;
+use psnn_train::method::MethodId;
 use psnn_train::report::figure::{plot_acc, MethodAcc};
 
-use crate::cmd_common::{parse_seeds, progress_bar, progress_message, DataArgs, TrainArgs};
+use crate::cmd_common::{
+    methods, parse_seeds, progress_bar, progress_message, DataArgs, TrainArgs,
+};
 
 /// How much work an eval does.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -67,9 +69,9 @@ pub fn run(a: &EvalCmd) -> Result<(), String> {
     };
     let mut method = a.train.method_config();
     method.epochs = a.train.epochs.unwrap_or(epochs);
-    let names: Vec<String> = match &a.methods {
-        Some(m) => m.split(',').map(|s| s.trim().to_string()).collect(),
-        None => methods::NAMES.iter().map(|s| s.to_string()).collect(),
+    let names = match &a.methods {
+        Some(m) => methods(m)?,
+        None => MethodId::ALL.to_vec(),
     };
     let cfg = ExperimentConfig {
         methods: names,
@@ -82,8 +84,7 @@ pub fn run(a: &EvalCmd) -> Result<(), String> {
     let mc = &cfg.method;
     let mut total = 0u64;
     for m in &cfg.methods {
-        let l = methods::build(m, mc, 0).map_err(|e| e.to_string())?;
-        let per = if l.is_joint() { 1 } else { bench.tasks.len() };
+        let per = if m.is_joint() { 1 } else { bench.tasks.len() };
         total += (per * mc.epochs * cfg.seeds.len()) as u64;
     }
     eprintln!("data: {}", bench.source);
@@ -138,7 +139,7 @@ pub fn run(a: &EvalCmd) -> Result<(), String> {
         .methods
         .iter()
         .map(|m| MethodAcc {
-            method: m.name.clone(),
+            method: m.method.name().to_string(),
             acc: m.runs.iter().filter_map(|r| r.r.acc()).collect(),
         })
         .filter(|m| !m.acc.is_empty())

@@ -5,10 +5,10 @@ use std::path::PathBuf;
 use clap::Args;
 use psnn_core::model::Numeric;
 use psnn_train::export::{decode_network, encode_network, write_atomic};
-use psnn_train::learner::ContinualLearner;
-use psnn_train::methods;
+use psnn_train::method::MethodId;
+use psnn_train::methods::{self, Learner};
 use psnn_train::protocol::accuracy;
-use psnn_train::psnn::PsnnVcl;
+use psnn_train::psnn::PsnnLearner;
 
 use crate::cmd_common::{progress_bar, progress_message, DataArgs, TrainArgs};
 
@@ -46,9 +46,10 @@ pub struct TrainCmd {
 pub fn run(a: &TrainCmd) -> Result<(), String> {
     let bench = a.data.load()?;
     let cfg = a.train.method_config();
-    let (mut learner, start): (Box<dyn ContinualLearner>, usize) = match &a.resume_from {
+    let method: MethodId = a.method.parse().map_err(|e| format!("{e}"))?;
+    let (mut learner, start) = match &a.resume_from {
         Some(path) => {
-            if a.method != "psnn-vcl" {
+            if method != MethodId::PSNN_VCL {
                 return Err("--resume-from continues PSNN-VCL models only".into());
             }
             let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -65,12 +66,9 @@ pub fn run(a: &TrainCmd) -> Result<(), String> {
             (pc.tau, pc.v_th, pc.lambda, pc.base_sigma, pc.sigma_floor) =
                 (n.tau, n.v_th, n.lambda, n.base_sigma, n.sigma_floor);
             let start = net.heads.len();
-            (Box::new(PsnnVcl::resume(pc, net, a.seed)), start)
+            (Learner::Psnn(PsnnLearner::resume(pc, net, a.seed)), start)
         }
-        None => (
-            methods::build(&a.method, &cfg, a.seed).map_err(|e| e.to_string())?,
-            0,
-        ),
+        None => (methods::build(method, &cfg, a.seed), 0),
     };
     let n = bench.tasks.len();
     if start >= n {
@@ -87,11 +85,10 @@ pub fn run(a: &TrainCmd) -> Result<(), String> {
         cfg.epochs * (end - start)
     };
     let pb = progress_bar(total as u64);
-    let name = learner.name();
     let seed = a.seed;
     let mut report = |p: &psnn_train::learner::Progress| {
         pb.inc(1);
-        pb.set_message(progress_message(name, seed, p));
+        pb.set_message(progress_message(method, seed, p));
     };
     if joint {
         learner.learn_joint(&bench.tasks[..end], &mut report);
@@ -108,9 +105,10 @@ pub fn run(a: &TrainCmd) -> Result<(), String> {
             100.0 * accuracy(&*learner, k, &t.test)
         );
     }
-    let net = learner
-        .psnn_network()
-        .ok_or("method has no PSNN to export")?;
+    let Learner::Psnn(psnn) = &learner else {
+        return Err(format!("{method} has no PSNN to export"));
+    };
+    let net = psnn.network();
     let numeric = if a.fixed {
         Numeric::Fixed
     } else {

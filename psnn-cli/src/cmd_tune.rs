@@ -8,7 +8,7 @@ use psnn_train::experiment::{self, ExperimentConfig};
 use psnn_train::methods::MethodConfig;
 use serde_json::json;
 
-use crate::cmd_common::{parse_seeds, DataArgs, TrainArgs};
+use crate::cmd_common::{methods, parse_seeds, DataArgs, TrainArgs};
 
 /// Arguments of `tune`.
 #[derive(Args, Debug)]
@@ -98,7 +98,7 @@ pub fn run(a: &TuneCmd) -> Result<(), String> {
             set(&mut mc, k, *v)?;
         }
         let cfg = ExperimentConfig {
-            methods: a.methods.split(',').map(|s| s.trim().to_string()).collect(),
+            methods: methods(&a.methods)?,
             seeds: parse_seeds(&a.seeds)?,
             method: mc,
             device: false,
@@ -125,7 +125,7 @@ pub fn run(a: &TuneCmd) -> Result<(), String> {
                 .unwrap_or_default();
             println!(
                 "{:<10} {:<50} val ACC {:6.2} %  BWT {:+.3}  final row {:?}  ({:.0}s)",
-                m.name,
+                m.method.name(),
                 label.join(" "),
                 100.0 * acc.unwrap_or(f64::NAN),
                 bwt.unwrap_or(f64::NAN),
@@ -136,8 +136,8 @@ pub fn run(a: &TuneCmd) -> Result<(), String> {
             );
             let _ = diag;
             results.push(
-                json!({"method": m.name, "config": label, "acc": acc, "bwt": bwt,
-                "runs": report.to_json()["methods"][&m.name]["runs"].clone()}),
+                json!({"method": m.method.name(), "config": label, "acc": acc, "bwt": bwt,
+                "runs": report.to_json()["methods"][m.method.name()]["runs"].clone()}),
             );
         }
     }

@@ -6,8 +6,9 @@
 use clap::Args;
 use psnn_data::synthetic::{generate, SyntheticConfig};
 use psnn_data::Benchmark;
-use psnn_train::ann::{AnnConfig, AnnLearner, Method};
+use psnn_train::ann::{AnnConfig, AnnLearner};
 use psnn_train::learner::ContinualLearner;
+use psnn_train::method::{Family, MethodId, Strategy};
 use psnn_train::protocol::run_sequence;
 use psnn_train::report::figure::{plot_acc, MethodAcc};
 use std::time::Instant;
@@ -59,23 +60,23 @@ pub struct TuneAnnArgs {
 }
 
 /// The hyper-parameter a method's grid varies, and its default grid.
-fn knob(m: Method) -> (&'static str, Vec<f32>) {
+fn knob(m: Strategy) -> (&'static str, Vec<f32>) {
     match m {
-        Method::Ewc => ("ewc_lambda", vec![1e2, 1e3, 1e4, 1e5]),
-        Method::Si => ("si_c", vec![0.1, 1.0, 10.0, 100.0]),
-        Method::Lwf => ("lwf_alpha", vec![0.3, 1.0, 3.0, 10.0]),
-        Method::Vcl => ("vcl_logvar_init", vec![-6.0, -8.0, -10.0, -12.0]),
-        Method::Naive | Method::Joint => ("none", vec![0.0]),
+        Strategy::Ewc => ("ewc_lambda", vec![1e2, 1e3, 1e4, 1e5]),
+        Strategy::Si => ("si_c", vec![0.1, 1.0, 10.0, 100.0]),
+        Strategy::Lwf => ("lwf_alpha", vec![0.3, 1.0, 3.0, 10.0]),
+        Strategy::Vcl => ("vcl_logvar_init", vec![-6.0, -8.0, -10.0, -12.0]),
+        Strategy::Naive | Strategy::Joint => ("none", vec![0.0]),
     }
 }
 
-fn set_knob(cfg: &mut AnnConfig, m: Method, v: f32) {
+fn set_knob(cfg: &mut AnnConfig, m: Strategy, v: f32) {
     match m {
-        Method::Ewc => cfg.ewc_lambda = v,
-        Method::Si => cfg.si_c = v,
-        Method::Lwf => cfg.lwf_alpha = v,
-        Method::Vcl => cfg.vcl_logvar_init = v,
-        Method::Naive | Method::Joint => {}
+        Strategy::Ewc => cfg.ewc_lambda = v,
+        Strategy::Si => cfg.si_c = v,
+        Strategy::Lwf => cfg.lwf_alpha = v,
+        Strategy::Vcl => cfg.vcl_logvar_init = v,
+        Strategy::Naive | Strategy::Joint => {}
     }
 }
 
@@ -117,10 +118,13 @@ pub fn run_protocol(l: &mut dyn ContinualLearner, bench: &Benchmark, verbose: bo
 
 /// Run the search and print a table (and JSON if asked).
 pub fn run(args: &TuneAnnArgs) -> Result<(), String> {
-    let methods: Vec<Method> = args
+    let methods: Vec<Strategy> = args
         .methods
         .split(',')
-        .map(|s| Method::from_name(s.trim()).ok_or_else(|| format!("unknown ANN method `{s}`")))
+        .map(|s| match s.parse::<MethodId>() {
+            Ok(m) if m.family() == Family::Ann => Ok(m.strategy()),
+            _ => Err(format!("unknown ANN method `{s}`")),
+        })
         .collect::<Result<_, _>>()?;
     let values: Option<Vec<f32>> = match &args.values {
         None => None,
@@ -178,7 +182,7 @@ pub fn run(args: &TuneAnnArgs) -> Result<(), String> {
             set_knob(&mut cfg, m, v);
             let mut l = AnnLearner::new(m, &cfg, args.seed);
             let res = run_protocol(&mut l, &bench, args.verbose);
-            let epochs_run = if m == Method::Joint {
+            let epochs_run = if m == Strategy::Joint {
                 args.epochs
             } else {
                 args.epochs * bench.tasks.len()
@@ -186,7 +190,7 @@ pub fn run(args: &TuneAnnArgs) -> Result<(), String> {
             let last = res.r.last().cloned().unwrap_or_default();
             println!(
                 "{:<10} {:<16} {:>8}  {:>6.1}  {:>+5.2}   {:<16} {:<16} {:>7.1}  {:>6.2}",
-                m.name(),
+                MethodId::ann(m).name(),
                 name,
                 v,
                 100.0 * res.acc,
@@ -204,14 +208,14 @@ pub fn run(args: &TuneAnnArgs) -> Result<(), String> {
             );
             bars.push(MethodAcc {
                 method: if name == "none" {
-                    m.name().to_string()
+                    MethodId::ann(m).name().to_string()
                 } else {
-                    format!("{} {v}", m.name())
+                    format!("{} {v}", MethodId::ann(m).name())
                 },
                 acc: vec![res.acc],
             });
             rows.push(serde_json::json!({
-                "method": m.name(), "knob": name, "value": v, "acc": res.acc, "bwt": res.bwt,
+                "method": MethodId::ann(m).name(), "knob": name, "value": v, "acc": res.acc, "bwt": res.bwt,
                 "r": res.r, "train_s": res.train_s, "epochs_per_task": args.epochs,
             }));
         }

@@ -19,8 +19,8 @@ pub fn code_version() -> String {
 /// ANN baselines without psnn-core, the PSNN trainer and its device/export paths, which they never
 /// call). Unlike the git
 /// commit, it survives commits that change only documentation or the other family of methods.
-pub fn run_code_version(method: &str) -> String {
-    let src = if method.starts_with("ann-") {
+pub fn run_code_version(method: crate::method::MethodId) -> String {
+    let src = if method.family() == crate::method::Family::Ann {
         env!("PSNN_SRC_HASH_ANN")
     } else {
         env!("PSNN_SRC_HASH")

@@ -14,17 +14,18 @@ use serde_json::{json, Value};
 
 use crate::cache::{code_version, run_code_version, RunCache, RunKey};
 
-use crate::learner::{ContinualLearner, Progress};
-use crate::methods::{self, MethodConfig, UnknownMethod};
+use crate::learner::Progress;
+use crate::method::MethodId;
+use crate::methods::{self, Learner, MethodConfig};
 use crate::metrics::{AccuracyMatrix, Summary};
-use crate::psnn::{eval_seed, EvalMode};
+use crate::psnn::eval_seed;
 use psnn_data::{Benchmark, Sample, TaskData};
 
 /// What to run.
 #[derive(Clone, Debug)]
 pub struct ExperimentConfig {
-    /// Method names (see [`methods::NAMES`]).
-    pub methods: Vec<String>,
+    /// The methods, in report order.
+    pub methods: Vec<MethodId>,
     /// One run per seed (the seed drives initialisation, shuffling, spikes and evaluation).
     pub seeds: Vec<u64>,
     /// Hyper-parameters.
@@ -39,18 +40,18 @@ pub struct ExperimentConfig {
 
 impl ExperimentConfig {
     /// The cache key of one run on `bench`.
-    pub fn run_key(&self, name: &str, seed: u64, bench: &Benchmark) -> RunKey {
+    pub fn run_key(&self, method: MethodId, seed: u64, bench: &Benchmark) -> RunKey {
         let tasks: Vec<String> = bench
             .tasks
             .iter()
             .map(|t| format!("{}:{}/{}", t.name, t.train.len(), t.test.len()))
             .collect();
         RunKey {
-            method: name.to_string(),
+            method: method.name().to_string(),
             seed,
-            config: format!("{} device={}", self.method.fingerprint(name), self.device),
+            config: format!("{} device={}", self.method.fingerprint(method), self.device),
             data: format!("{} [{}]", bench.source, tasks.join(",")),
-            code: run_code_version(name),
+            code: run_code_version(method),
         }
     }
 }
@@ -58,8 +59,6 @@ impl ExperimentConfig {
 /// Why an experiment could not run.
 #[derive(Debug)]
 pub enum ExperimentError {
-    /// A method name is not in the registry.
-    Method(UnknownMethod),
     /// Export or device evaluation failed.
     Device(String),
 }
@@ -67,7 +66,6 @@ pub enum ExperimentError {
 impl std::fmt::Display for ExperimentError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            ExperimentError::Method(e) => e.fmt(f),
             ExperimentError::Device(e) => write!(f, "device evaluation: {e}"),
         }
     }
@@ -98,8 +96,8 @@ pub struct Run {
 /// All runs of one method.
 #[derive(Clone, Debug)]
 pub struct MethodResult {
-    /// Method name.
-    pub name: String,
+    /// The method.
+    pub method: MethodId,
     /// Trunk parameters (the paper's #Params).
     pub params: usize,
     /// Head parameters of the final model.
@@ -158,14 +156,14 @@ type Evaluated = (Vec<f64>, Option<Vec<f64>>, Option<(usize, usize)>);
 
 /// Evaluate `learner` on every task's test set.
 fn evaluate(
-    learner: &dyn ContinualLearner,
+    learner: &Learner,
     tasks: &[TaskData],
     seed: u64,
     device: bool,
 ) -> Result<Evaluated, ExperimentError> {
-    let net = match (device, learner.psnn_network()) {
-        (true, Some(net)) if !net.heads.is_empty() => net,
-        (true, Some(_)) => {
+    let psnn = match (device, learner) {
+        (true, Learner::Psnn(p)) if !p.network().heads.is_empty() => p,
+        (true, Learner::Psnn(_)) => {
             // Nothing learnt yet: no head answers, the untrained baseline predicts class 0.
             let r: Vec<f64> = tasks
                 .iter()
@@ -182,10 +180,7 @@ fn evaluate(
             return Ok((r, None, None));
         }
     };
-    let mode: EvalMode = match learner.psnn_eval_mode() {
-        Some(m) => m,
-        None => EvalMode::Stochastic { passes: 1 },
-    };
+    let (net, mode) = (psnn.network(), psnn.eval_mode());
     let dev = |e: &dyn std::fmt::Display| ExperimentError::Device(e.to_string());
     let f = crate::export::encode_network(net, Numeric::F32).map_err(|e| dev(&e))?;
     let q = crate::export::encode_network(net, Numeric::Fixed).map_err(|e| dev(&e))?;
@@ -214,21 +209,21 @@ fn evaluate(
 
 /// Train and evaluate one method with one seed.
 pub fn run_one(
-    name: &str,
+    method: MethodId,
     seed: u64,
     bench: &Benchmark,
     cfg: &ExperimentConfig,
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<Run, ExperimentError> {
-    let mut learner = methods::build(name, &cfg.method, seed).map_err(ExperimentError::Method)?;
+    let mut learner = methods::build(method, &cfg.method, seed);
     let tasks = &bench.tasks;
     let n = tasks.len();
-    let (b, _, _) = evaluate(&*learner, tasks, seed, cfg.device)?;
+    let (b, _, _) = evaluate(&learner, tasks, seed, cfg.device)?;
     let mut rows = vec![None; n];
     let mut rows_fixed = vec![None; n];
     let mut train_secs = Vec::new();
     let mut model_bytes = None;
-    let mut record = |i: usize, learner: &dyn ContinualLearner| -> Result<(), ExperimentError> {
+    let mut record = |i: usize, learner: &Learner| -> Result<(), ExperimentError> {
         let (r, rq, mb) = evaluate(learner, tasks, seed, cfg.device)?;
         rows[i] = Some(r);
         rows_fixed[i] = rq;
@@ -239,13 +234,13 @@ pub fn run_one(
         let t = Instant::now();
         learner.learn_joint(tasks, progress);
         train_secs.push(t.elapsed().as_secs_f64());
-        record(n - 1, &*learner)?;
+        record(n - 1, &learner)?;
     } else {
         for (i, task) in tasks.iter().enumerate() {
             let t = Instant::now();
             learner.learn_task(i, task, progress);
             train_secs.push(t.elapsed().as_secs_f64());
-            record(i, &*learner)?;
+            record(i, &learner)?;
         }
     }
     let matrix = |rows: Vec<Option<Vec<f64>>>| AccuracyMatrix {
@@ -273,25 +268,22 @@ pub fn run_one(
 pub fn run(
     bench: &Benchmark,
     cfg: &ExperimentConfig,
-    progress: &(dyn Fn(&str, u64, &Progress) + Sync),
+    progress: &(dyn Fn(MethodId, u64, &Progress) + Sync),
 ) -> Result<Report, ExperimentError> {
-    for name in &cfg.methods {
-        methods::build(name, &cfg.method, 0).map_err(ExperimentError::Method)?;
-    }
-    let jobs: Vec<(usize, &String, u64)> = cfg
+    let jobs: Vec<(usize, MethodId, u64)> = cfg
         .methods
         .iter()
         .enumerate()
-        .flat_map(|(i, m)| cfg.seeds.iter().map(move |&s| (i, m, s)))
+        .flat_map(|(i, &m)| cfg.seeds.iter().map(move |&s| (i, m, s)))
         .collect();
-    let one = |&(_, name, seed): &(usize, &String, u64)| -> Result<Run, ExperimentError> {
-        let key = cfg.run_key(name, seed, bench);
+    let one = |&(_, method, seed): &(usize, MethodId, u64)| -> Result<Run, ExperimentError> {
+        let key = cfg.run_key(method, seed, bench);
         if let Some(mut r) = cfg.cache.as_ref().and_then(|c| c.get::<Run>(&key)) {
             r.cached = true;
             return Ok(r);
         }
         let slot = crate::parallel::RunSlot::enter();
-        let r = run_one(name, seed, bench, cfg, &mut |p| progress(name, seed, p))?;
+        let r = run_one(method, seed, bench, cfg, &mut |p| progress(method, seed, p))?;
         drop(slot);
         if let Some(c) = &cfg.cache {
             c.put(&key, &r).map_err(|e| {
@@ -308,8 +300,8 @@ pub fn run(
     let mut methods_out: Vec<MethodResult> = cfg
         .methods
         .iter()
-        .map(|name| MethodResult {
-            name: name.clone(),
+        .map(|&method| MethodResult {
+            method,
             params: 0,
             head_params: 0,
             runs: Vec::new(),
@@ -368,7 +360,7 @@ impl Report {
                 _ => Value::Null,
             };
             methods.insert(
-                m.name.clone(),
+                m.method.name().to_string(),
                 json!({
                     "params": m.params,
                     "head_params": m.head_params,
@@ -399,11 +391,11 @@ impl Report {
             "{:<13} {:<11} {:>8}  {:>15}  {:>15}\n",
             "", "Method", "#Params", "ACC (%)", "BWT (Eq. 9)"
         );
-        let mut last_group = "";
+        let mut last_group = String::new();
         for m in &self.methods {
-            let group = methods::group(&m.name);
-            let label = if group != last_group { group } else { "" };
-            last_group = group;
+            let group = m.method.group().to_string();
+            let label = if group != last_group { &group[..] } else { "" };
+            last_group.clone_from(&group);
             let acc = match m.acc() {
                 Some(s) if s.sem.is_finite() => {
                     format!("{:.2} ± {:.2}", 100.0 * s.mean, 100.0 * s.sem)
@@ -419,7 +411,7 @@ impl Report {
             out += &format!(
                 "{:<13} {:<11} {:>7.3}M  {:>15}  {:>15}\n",
                 label,
-                m.name.to_uppercase(),
+                m.method.name().to_uppercase(),
                 m.params as f64 / 1e6,
                 acc,
                 bwt
@@ -451,7 +443,7 @@ impl Report {
             };
             out += &format!(
                 "{:<12} {:>7}  {}  {}  {}  {}  {}\n",
-                m.name,
+                m.method.name(),
                 m.params,
                 pct(m.acc()),
                 num(m.bwt()),
@@ -500,7 +492,7 @@ mod tests {
             ..SyntheticConfig::default()
         });
         let mut cfg = ExperimentConfig {
-            methods: vec!["psnn-naive".into(), "psnn-jt".into()],
+            methods: vec![MethodId::PSNN_NAIVE, MethodId::PSNN_JT],
             seeds: vec![4, 5],
             method: MethodConfig {
                 epochs: 1,
@@ -542,7 +534,7 @@ mod tests {
         let rep2 = run(&bench, &cfg, &|_, _, _| {}).unwrap();
         for (a, b) in rep.methods.iter().zip(&rep2.methods) {
             for (ra, rb) in a.runs.iter().zip(&b.runs) {
-                assert_eq!(ra.r.rows, rb.r.rows, "{}", a.name);
+                assert_eq!(ra.r.rows, rb.r.rows, "{}", a.method);
             }
         }
         assert!(rep.table().contains("psnn-naive"));
@@ -561,7 +553,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("psnn-exp-cache-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         let mut cfg = ExperimentConfig {
-            methods: vec!["psnn-naive".into()],
+            methods: vec![MethodId::PSNN_NAIVE],
             seeds: vec![3],
             method: MethodConfig {
                 epochs: 1,
@@ -574,7 +566,7 @@ mod tests {
         let first = run(&bench, &cfg, &|_, _, _| {}).unwrap();
         assert!(!first.methods[0].runs[0].cached);
         let trained = std::sync::atomic::AtomicUsize::new(0);
-        let count = |_: &str, _: u64, _: &Progress| {
+        let count = |_: MethodId, _: u64, _: &Progress| {
             trained.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         };
         let again = run(&bench, &cfg, &count).unwrap();

@@ -36,23 +36,49 @@ pub trait ContinualLearner: Send {
         unimplemented!("{} is not a joint-training method", self.name())
     }
 
-    /// Predicted labels for samples of task `task_id`, through that task's head.
-    fn predict(&self, task_id: usize, samples: &[Sample]) -> Vec<u16>;
+    /// Class probabilities for samples of task `task_id`, through that task's head: one distribution
+    /// over the task's classes per sample (what the learner would answer if asked how sure it is;
+    /// calibration metrics read it). A task not learnt yet has no head and answers class 0 with
+    /// certainty (`[1.0]` for every sample), as [`Self::predict`] answers 0.
+    fn predict_proba(&self, task_id: usize, samples: &[Sample]) -> Vec<Vec<f32>>;
+
+    /// Predicted labels for samples of task `task_id`, through that task's head. By default the
+    /// most probable class of [`Self::predict_proba`] (ties to the lowest class); learners whose
+    /// labels do not come from those probabilities override it.
+    fn predict(&self, task_id: usize, samples: &[Sample]) -> Vec<u16> {
+        self.predict_proba(task_id, samples)
+            .iter()
+            .map(|p| argmax(p))
+            .collect()
+    }
 
     /// Trainable trunk parameters as the paper counts them (heads excluded; ×2 for Gaussian posteriors).
     fn trunk_params(&self) -> usize;
 
     /// Parameters of the task heads (reported separately).
     fn head_params(&self) -> usize;
+}
 
-    /// The trained PSNN, for methods that have one (lets the runner export it and evaluate it through
-    /// psnn-core). `None` for ANN methods.
-    fn psnn_network(&self) -> Option<&crate::psnn::Network> {
-        None
+/// Index of the largest value, ties to the lowest index (0 for an empty slice).
+pub fn argmax(p: &[f32]) -> u16 {
+    let mut best = 0;
+    for (i, &x) in p.iter().enumerate() {
+        if x > p[best] {
+            best = i;
+        }
     }
+    best as u16
+}
 
-    /// How the PSNN is queried at test time (so the device evaluation matches `predict`).
-    fn psnn_eval_mode(&self) -> Option<crate::psnn::EvalMode> {
-        None
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn argmax_breaks_ties_to_the_lowest_class() {
+        assert_eq!(argmax(&[0.2, 0.4, 0.4]), 1);
+        assert_eq!(argmax(&[0.5, 0.5]), 0);
+        assert_eq!(argmax(&[0.1, 0.2, 0.7]), 2);
+        assert_eq!(argmax(&[]), 0);
     }
 }

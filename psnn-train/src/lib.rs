@@ -9,6 +9,7 @@ pub mod experiment;
 pub mod export;
 pub mod firmware;
 pub mod learner;
+pub mod method;
 pub mod methods;
 pub mod metrics;
 pub mod optim;

@@ -1,35 +1,15 @@
-//! The method registry: command-line name → a fresh [`ContinualLearner`].
+//! The method registry: a [`MethodId`] → a fresh learner of its family.
 //!
-//! Two families: the PSNN methods (`psnn::`) and the ANN (FC + LSTM) baselines (`ann::`).
+//! Two families: the PSNN methods (`psnn::`) and the ANN (FC + LSTM) baselines (`ann::`). A
+//! [`Learner`] says which one it holds, so the runner can export a PSNN and evaluate it through
+//! psnn-core without asking the learner trait about families.
 
-use crate::ann::AnnConfig;
+use std::ops::{Deref, DerefMut};
+
+use crate::ann::{AnnConfig, AnnLearner};
 use crate::learner::ContinualLearner;
-use crate::psnn::{PsnnConfig, PsnnJoint, PsnnNaive, PsnnVcl};
-
-/// Every method name [`build`] knows, in the order of the paper's Table II (lower bounds, CL
-/// methods, upper bounds).
-pub const NAMES: &[&str] = &[
-    "ann-naive",
-    "psnn-naive",
-    "ann-ewc",
-    "ann-si",
-    "ann-lwf",
-    "ann-vcl",
-    "psnn-vcl",
-    "ann-jt",
-    "psnn-jt",
-];
-
-/// Table II's group of a method: `Lower Bounds`, `CL Methods` or `Upper Bounds`.
-pub fn group(name: &str) -> &'static str {
-    if name.ends_with("-naive") {
-        "Lower Bounds"
-    } else if name.ends_with("-jt") {
-        "Upper Bounds"
-    } else {
-        "CL Methods"
-    }
-}
+use crate::method::{Family, MethodId};
+use crate::psnn::{PsnnConfig, PsnnLearner, PsnnStrategy};
 
 /// Settings shared by all methods (the protocol's) plus each family's own.
 #[derive(Clone, Debug, PartialEq)]
@@ -78,47 +58,54 @@ impl MethodConfig {
         c
     }
 
-    /// Everything that determines a run of `name` (for the run cache): the protocol and that
+    /// Everything that determines a run of `method` (for the run cache): the protocol and that
     /// method family's own settings.
-    pub fn fingerprint(&self, name: &str) -> String {
-        if let Some(m) = crate::ann::Method::from_name(name) {
-            self.ann_config().fingerprint(m)
-        } else {
-            format!("{:?}", self.psnn_config())
+    pub fn fingerprint(&self, method: MethodId) -> String {
+        match method.family() {
+            Family::Ann => self.ann_config().fingerprint(method.strategy()),
+            Family::Psnn => format!("{:?}", self.psnn_config()),
         }
     }
 }
 
-/// An unknown method name.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct UnknownMethod(pub String);
+/// A fresh learner of either family.
+pub enum Learner {
+    /// A PSNN method (exportable to psnn-core).
+    Psnn(PsnnLearner),
+    /// An ANN baseline.
+    Ann(AnnLearner),
+}
 
-impl std::fmt::Display for UnknownMethod {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "unknown method `{}` (known: {})",
-            self.0,
-            NAMES.join(", ")
-        )
+impl Deref for Learner {
+    type Target = dyn ContinualLearner;
+
+    fn deref(&self) -> &Self::Target {
+        match self {
+            Learner::Psnn(l) => l,
+            Learner::Ann(l) => l,
+        }
     }
 }
 
-impl std::error::Error for UnknownMethod {}
+impl DerefMut for Learner {
+    fn deref_mut(&mut self) -> &mut Self::Target {
+        match self {
+            Learner::Psnn(l) => l,
+            Learner::Ann(l) => l,
+        }
+    }
+}
 
-/// A fresh learner for `name`, seeded with `seed`.
-pub fn build(
-    name: &str,
-    cfg: &MethodConfig,
-    seed: u64,
-) -> Result<Box<dyn ContinualLearner>, UnknownMethod> {
-    Ok(match name {
-        "psnn-naive" => Box::new(PsnnNaive::new(cfg.psnn_config(), seed)),
-        "psnn-jt" => Box::new(PsnnJoint::new(cfg.psnn_config(), seed)),
-        "psnn-vcl" => Box::new(PsnnVcl::new(cfg.psnn_config(), seed)),
-        _ => crate::ann::build_learner(name, &cfg.ann_config(), seed)
-            .ok_or_else(|| UnknownMethod(name.to_string()))?,
-    })
+/// A fresh learner for `method`, seeded with `seed`.
+pub fn build(method: MethodId, cfg: &MethodConfig, seed: u64) -> Learner {
+    match method.family() {
+        Family::Psnn => {
+            let strategy = PsnnStrategy::of(method.strategy())
+                .expect("MethodId has PSNN methods only for strategies the PSNN implements");
+            Learner::Psnn(PsnnLearner::new(strategy, cfg.psnn_config(), seed))
+        }
+        Family::Ann => Learner::Ann(AnnLearner::new(method.strategy(), &cfg.ann_config(), seed)),
+    }
 }
 
 #[cfg(test)]
@@ -126,27 +113,25 @@ mod tests {
     use super::*;
 
     #[test]
-    fn every_listed_name_builds_and_reports_its_name() {
-        for &n in NAMES {
-            let l = build(n, &MethodConfig::default(), 1).unwrap();
-            assert_eq!(l.name(), n);
+    fn every_method_builds_a_learner_of_its_family_and_name() {
+        for m in MethodId::ALL {
+            let l = build(m, &MethodConfig::default(), 1);
+            assert_eq!(l.name(), m.name());
+            assert_eq!(l.is_joint(), m.is_joint());
+            assert_eq!(matches!(l, Learner::Psnn(_)), m.family() == Family::Psnn);
         }
-        let e = build("psnn-ewc", &MethodConfig::default(), 1)
-            .err()
-            .unwrap();
-        assert!(e.to_string().contains("psnn-naive"));
     }
 
     #[test]
     fn paper_parameter_counts() {
         let c = MethodConfig::default();
-        assert_eq!(build("psnn-naive", &c, 1).unwrap().trunk_params(), 36_352);
-        assert_eq!(build("psnn-jt", &c, 1).unwrap().trunk_params(), 36_352);
-        assert_eq!(build("psnn-vcl", &c, 1).unwrap().trunk_params(), 72_704);
+        let trunk = |m| build(m, &c, 1).trunk_params();
+        assert_eq!(trunk(MethodId::PSNN_NAIVE), 36_352);
+        assert_eq!(trunk(MethodId::PSNN_JT), 36_352);
+        assert_eq!(trunk(MethodId::PSNN_VCL), 72_704);
         // The paper's 0.152 M / 0.304 M for the FC + LSTM trunk.
-        let ann = build("ann-naive", &c, 1).unwrap().trunk_params();
+        let ann = trunk(MethodId::ANN_NAIVE);
         assert_eq!((ann as f64 / 1e6 * 1000.0).round() / 1000.0, 0.152, "{ann}");
-        let vcl = build("ann-vcl", &c, 1).unwrap().trunk_params();
-        assert_eq!(vcl, 2 * ann);
+        assert_eq!(trunk(MethodId::ANN_VCL), 2 * ann);
     }
 }

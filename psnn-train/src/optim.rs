@@ -1,7 +1,7 @@
 //! Adam (Kingma & Ba), the optimiser of the paper's protocol, over flat f32 parameter buffers.
 
 /// Adam hyper-parameters.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct AdamConfig {
     /// Learning rate (paper: 1e-3).
     pub lr: f32,

@@ -6,10 +6,11 @@ use psnn_data::synthetic::{generate, SyntheticConfig};
 use psnn_data::{Benchmark, Sample, SpikeTrain, TaskData};
 use psnn_train::export::{decode_network, encode_network};
 use psnn_train::learner::ContinualLearner;
-use psnn_train::methods::{build, MethodConfig};
+use psnn_train::method::MethodId;
+use psnn_train::methods::{build, Learner, MethodConfig};
 use psnn_train::protocol::accuracy;
 use psnn_train::psnn::trainer::{mean_loss, Item};
-use psnn_train::psnn::{PsnnConfig, PsnnNaive, PsnnVcl};
+use psnn_train::psnn::{PsnnConfig, PsnnLearner, PsnnStrategy};
 
 fn small_bench(per_class: usize, n_steps: usize) -> Benchmark {
     generate(&SyntheticConfig {
@@ -27,24 +28,31 @@ fn cfg(epochs: usize) -> MethodConfig {
     }
 }
 
-fn train_bytes(method: &str, bench: &Benchmark, epochs: usize, threads: usize) -> Vec<u8> {
+fn psnn(l: &Learner) -> &PsnnLearner {
+    match l {
+        Learner::Psnn(p) => p,
+        Learner::Ann(_) => panic!("not a PSNN method"),
+    }
+}
+
+fn train_bytes(method: MethodId, bench: &Benchmark, epochs: usize, threads: usize) -> Vec<u8> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .unwrap();
     pool.install(|| {
-        let mut l = build(method, &cfg(epochs), 7).unwrap();
+        let mut l = build(method, &cfg(epochs), 7);
         for (k, t) in bench.tasks.iter().take(2).enumerate() {
             l.learn_task(k, t, &mut |_| {});
         }
-        encode_network(l.psnn_network().unwrap(), Numeric::F32).unwrap()
+        encode_network(psnn(&l).network(), Numeric::F32).unwrap()
     })
 }
 
 #[test]
 fn same_seed_gives_the_same_model_bytes_for_any_thread_count() {
     let bench = small_bench(3, 40);
-    for method in ["psnn-naive", "psnn-vcl"] {
+    for method in [MethodId::PSNN_NAIVE, MethodId::PSNN_VCL] {
         let a = train_bytes(method, &bench, 2, 1);
         let b = train_bytes(method, &bench, 2, 2);
         let c = train_bytes(method, &bench, 2, 3);
@@ -56,10 +64,10 @@ fn same_seed_gives_the_same_model_bytes_for_any_thread_count() {
             .build()
             .unwrap();
         let other = pool.install(|| {
-            let mut l = build(method, &cfg(2), 8).unwrap();
+            let mut l = build(method, &cfg(2), 8);
             l.learn_task(0, &bench.tasks[0], &mut |_| {});
             l.learn_task(1, &bench.tasks[1], &mut |_| {});
-            encode_network(l.psnn_network().unwrap(), Numeric::F32).unwrap()
+            encode_network(psnn(&l).network(), Numeric::F32).unwrap()
         });
         assert_ne!(a, other, "{method}: different seeds must differ");
     }
@@ -72,14 +80,14 @@ fn resuming_vcl_from_its_model_file_continues_exactly() {
         epochs: 2,
         ..PsnnConfig::default()
     };
-    let mut whole = PsnnVcl::new(pc.clone(), 5);
+    let mut whole = PsnnLearner::new(PsnnStrategy::Vcl, pc.clone(), 5);
     whole.learn_task(0, &bench.tasks[0], &mut |_| {});
     let file = encode_network(&whole.net, Numeric::F32).unwrap();
     whole.learn_task(1, &bench.tasks[1], &mut |_| {});
 
     let net = decode_network(&file).unwrap();
     assert_eq!(net.heads.len(), 1);
-    let mut resumed = PsnnVcl::resume(pc, net, 5);
+    let mut resumed = PsnnLearner::resume(pc, net, 5);
     resumed.learn_task(1, &bench.tasks[1], &mut |_| {});
     assert_eq!(
         encode_network(&whole.net, Numeric::F32).unwrap(),
@@ -173,17 +181,18 @@ fn vcl_forgets_measurably_less_than_naive() {
     };
     let mut rise = Vec::new();
     for vcl in [false, true] {
-        let mut l: Box<dyn ContinualLearner> = if vcl {
-            Box::new(PsnnVcl::new(pc.clone(), 1))
+        let strategy = if vcl {
+            PsnnStrategy::Vcl
         } else {
-            Box::new(PsnnNaive::new(pc.clone(), 1))
+            PsnnStrategy::Naive
         };
+        let mut l = PsnnLearner::new(strategy, pc.clone(), 1);
         l.learn_task(0, &tasks[0], &mut |_| {});
-        let before = mean_loss(l.psnn_network().unwrap(), &items, &pc, 9);
-        let acc0 = accuracy(&*l, 0, &tasks[0].test);
+        let before = mean_loss(l.network(), &items, &pc, 9);
+        let acc0 = accuracy(&l, 0, &tasks[0].test);
         l.learn_task(1, &tasks[1], &mut |_| {});
-        let after = mean_loss(l.psnn_network().unwrap(), &items, &pc, 9);
-        let acc1 = accuracy(&*l, 1, &tasks[1].test);
+        let after = mean_loss(l.network(), &items, &pc, 9);
+        let acc1 = accuracy(&l, 1, &tasks[1].test);
         eprintln!(
             "{}: task-0 CE {before:.3} -> {after:.3}; acc task 0 {acc0:.3}, task 1 {acc1:.3}",
             l.name()

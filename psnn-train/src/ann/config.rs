@@ -1,50 +1,6 @@
-//! Hyper-parameters of the ANN baselines and the method names they answer to.
+//! Hyper-parameters of the ANN baselines.
 
-/// The ANN continual-learning methods of the paper's comparison.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Method {
-    /// Fine-tuning, no protection against forgetting (lower bound).
-    Naive,
-    /// Elastic weight consolidation (sampled diagonal Fisher, one penalty per earlier task).
-    Ewc,
-    /// Synaptic intelligence (path-integral importance).
-    Si,
-    /// Learning without forgetting (distillation of the old heads on the new task's inputs).
-    Lwf,
-    /// Variational continual learning (mean-field Gaussian over all weights).
-    Vcl,
-    /// Joint multi-task training on all tasks at once (upper bound).
-    Joint,
-}
-
-impl Method {
-    /// All methods in the paper's table order.
-    pub const ALL: [Method; 6] = [
-        Method::Naive,
-        Method::Ewc,
-        Method::Si,
-        Method::Lwf,
-        Method::Vcl,
-        Method::Joint,
-    ];
-
-    /// Command-line / JSON name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Naive => "ann-naive",
-            Method::Ewc => "ann-ewc",
-            Method::Si => "ann-si",
-            Method::Lwf => "ann-lwf",
-            Method::Vcl => "ann-vcl",
-            Method::Joint => "ann-jt",
-        }
-    }
-
-    /// Parse a command-line name (`ann-ewc`, ...).
-    pub fn from_name(name: &str) -> Option<Method> {
-        Method::ALL.into_iter().find(|m| m.name() == name)
-    }
-}
+use crate::method::{MethodId, Strategy};
 
 /// Training and strategy hyper-parameters. Defaults: the paper's protocol (batch 20, Adam 1e-3,
 /// 50 epochs, 150 steps) and penalty strengths chosen with `psnn-cli tune-ann` on a validation split
@@ -148,7 +104,7 @@ impl AnnConfig {
     /// protocol and network for every method plus that method's own knobs, so that re-tuning one
     /// method's strength does not throw away the finished runs of the others. Exhaustive by
     /// destructuring: a new field does not compile until it is placed here.
-    pub fn fingerprint(&self, method: Method) -> String {
+    pub fn fingerprint(&self, method: Strategy) -> String {
         let AnnConfig {
             epochs,
             batch,
@@ -170,21 +126,21 @@ impl AnnConfig {
         } = self;
         let common = format!(
             "{} epochs={epochs} batch={batch} lr={lr:?} t_steps={t_steps} forget_bias={forget_bias:?} fc_relu={fc_relu}",
-            method.name()
+            MethodId::ann(method).name()
         );
         let own = match method {
-            Method::Naive | Method::Joint => String::new(),
-            Method::Ewc => format!(
+            Strategy::Naive | Strategy::Joint => String::new(),
+            Strategy::Ewc => format!(
                 " ewc_lambda={ewc_lambda:?} ewc_fisher_samples={ewc_fisher_samples}"
             ),
-            Method::Si => format!(
+            Strategy::Si => format!(
                 " si_c={si_c:?} si_xi={si_xi:?}{}",
                 if *si_path_total { " si_path_total=true" } else { "" }
             ),
-            Method::Lwf => format!(
+            Strategy::Lwf => format!(
                 " lwf_alpha={lwf_alpha:?} lwf_temperature={lwf_temperature:?}"
             ),
-            Method::Vcl => format!(
+            Strategy::Vcl => format!(
                 " vcl_train_samples={vcl_train_samples} vcl_test_samples={vcl_test_samples} vcl_logvar_init={vcl_logvar_init:?} vcl_prior_var={vcl_prior_var:?}"
             ),
         };
@@ -203,29 +159,45 @@ mod tests {
             si_c: 3.0,
             ..base.clone()
         };
-        assert_ne!(base.fingerprint(Method::Si), si.fingerprint(Method::Si));
+        assert_ne!(base.fingerprint(Strategy::Si), si.fingerprint(Strategy::Si));
         for m in [
-            Method::Naive,
-            Method::Ewc,
-            Method::Lwf,
-            Method::Vcl,
-            Method::Joint,
+            Strategy::Naive,
+            Strategy::Ewc,
+            Strategy::Lwf,
+            Strategy::Vcl,
+            Strategy::Joint,
         ] {
-            assert_eq!(base.fingerprint(m), si.fingerprint(m), "{}", m.name());
+            assert_eq!(
+                base.fingerprint(m),
+                si.fingerprint(m),
+                "{}",
+                MethodId::ann(m)
+            );
         }
         let lr = AnnConfig {
             lr: 3e-3,
             ..base.clone()
         };
-        for m in Method::ALL {
-            assert_ne!(base.fingerprint(m), lr.fingerprint(m), "{}", m.name());
-            assert!(base.fingerprint(m).starts_with(m.name()));
+        for m in Strategy::ALL {
+            assert_ne!(
+                base.fingerprint(m),
+                lr.fingerprint(m),
+                "{}",
+                MethodId::ann(m)
+            );
+            assert!(base.fingerprint(m).starts_with(MethodId::ann(m).name()));
         }
         let vcl = AnnConfig {
             vcl_logvar_init: -6.0,
             ..base.clone()
         };
-        assert_ne!(base.fingerprint(Method::Vcl), vcl.fingerprint(Method::Vcl));
-        assert_eq!(base.fingerprint(Method::Ewc), vcl.fingerprint(Method::Ewc));
+        assert_ne!(
+            base.fingerprint(Strategy::Vcl),
+            vcl.fingerprint(Strategy::Vcl)
+        );
+        assert_eq!(
+            base.fingerprint(Strategy::Ewc),
+            vcl.fingerprint(Strategy::Ewc)
+        );
     }
 }

@@ -1,13 +1,14 @@
 //! The ANN baselines as [`ContinualLearner`]s: one network (FC → LSTM → per-task heads) trained with
 //! Adam on mini-batches, plus the method's strategy (EWC, SI, LwF, VCL penalties or joint training).
 
-use super::config::{AnnConfig, Method};
+use super::config::AnnConfig;
 use super::ewc::{ewc_penalty, EwcAnchor};
 use super::head::{cross_entropy, distillation, head_backward, head_forward, init_head, softmax};
 use super::si::SynapticIntelligence;
 use super::trunk::{TrunkCache, TrunkShape};
 use super::vcl::Gaussian;
 use crate::learner::{ContinualLearner, Progress};
+use crate::method::{MethodId, Strategy};
 use crate::optim::{Adam, AdamConfig};
 use psnn_data::{Sample, SpikeTrain, TaskData};
 use psnn_kernels::ThreadBudget;
@@ -90,7 +91,7 @@ struct VclState {
 
 /// An ANN continual learner (see the module docs).
 pub struct AnnLearner {
-    method: Method,
+    strategy: Strategy,
     cfg: AnnConfig,
     shape: TrunkShape,
     seed: u64,
@@ -108,15 +109,15 @@ pub struct AnnLearner {
 
 impl AnnLearner {
     /// A fresh learner with the paper's trunk.
-    pub fn new(method: Method, cfg: &AnnConfig, seed: u64) -> Self {
-        Self::with_shape(method, cfg, TrunkShape::PAPER, seed)
+    pub fn new(strategy: Strategy, cfg: &AnnConfig, seed: u64) -> Self {
+        Self::with_shape(strategy, cfg, TrunkShape::PAPER, seed)
     }
 
     /// A fresh learner with a given trunk shape (tests use small ones).
-    pub fn with_shape(method: Method, cfg: &AnnConfig, shape: TrunkShape, seed: u64) -> Self {
+    pub fn with_shape(strategy: Strategy, cfg: &AnnConfig, shape: TrunkShape, seed: u64) -> Self {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
         let trunk = shape.init_with(&mut rng, cfg.forget_bias);
-        let vcl = (method == Method::Vcl).then(|| {
+        let vcl = (strategy == Strategy::Vcl).then(|| {
             let n = shape.len();
             VclState {
                 trunk: Gaussian::with_logvar(trunk.clone(), cfg.vcl_logvar_init),
@@ -125,12 +126,12 @@ impl AnnLearner {
             }
         });
         Self {
-            method,
+            strategy,
             cfg: cfg.clone(),
             shape,
             seed,
             rng,
-            trunk: if method == Method::Vcl {
+            trunk: if strategy == Strategy::Vcl {
                 Vec::new()
             } else {
                 trunk
@@ -139,7 +140,7 @@ impl AnnLearner {
             cache: TrunkCache::default(),
             threads: ThreadBudget::default(),
             ewc: Vec::new(),
-            si: (method == Method::Si).then(|| SynapticIntelligence::new(shape.len())),
+            si: (strategy == Strategy::Si).then(|| SynapticIntelligence::new(shape.len())),
             vcl,
         }
     }
@@ -151,9 +152,9 @@ impl AnnLearner {
         self.cache = TrunkCache::with_threads(threads);
     }
 
-    /// The method.
-    pub fn method(&self) -> Method {
-        self.method
+    /// The continual-learning strategy.
+    pub fn strategy(&self) -> Strategy {
+        self.strategy
     }
 
     /// Trunk weights (VCL: the posterior means), flat as in [`TrunkShape`].
@@ -448,36 +449,6 @@ impl AnnLearner {
         self.vcl = Some(v);
     }
 
-    /// Class probabilities of head `task_id` for `samples` (VCL: averaged over MC weight samples).
-    pub fn predict_proba(&self, task_id: usize, samples: &[Sample]) -> Vec<Vec<f32>> {
-        let xs: Vec<&SpikeTrain> = samples.iter().map(|s| &s.spikes).collect();
-        match &self.vcl {
-            None => self.proba_with(&self.trunk, &self.heads[task_id], &xs),
-            Some(v) => {
-                let mut rng = Xoshiro256PlusPlus::seed_from_u64(
-                    self.seed ^ 0x005e_ed0f_9e37_79b9 ^ (task_id as u64) << 40,
-                );
-                let s_count = self.cfg.vcl_test_samples.max(1);
-                let (mut eps, mut wt, mut wh) = (Vec::new(), Vec::new(), Vec::new());
-                let mut mean: Vec<Vec<f32>> = Vec::new();
-                for _ in 0..s_count {
-                    v.trunk.sample(&mut rng, &mut eps, &mut wt);
-                    v.heads[task_id].sample(&mut rng, &mut eps, &mut wh);
-                    let p = self.proba_with(&wt, &wh, &xs);
-                    if mean.is_empty() {
-                        mean = vec![vec![0.0; p.first().map_or(0, |r| r.len())]; p.len()];
-                    }
-                    for (m, r) in mean.iter_mut().zip(&p) {
-                        for (a, &b) in m.iter_mut().zip(r) {
-                            *a += b / s_count as f32;
-                        }
-                    }
-                }
-                mean
-            }
-        }
-    }
-
     fn proba_with(&self, trunk: &[f32], head: &[f32], xs: &[&SpikeTrain]) -> Vec<Vec<f32>> {
         let hd = self.shape.n_hid;
         let c = head.len() / (hd + 1);
@@ -507,19 +478,9 @@ impl AnnLearner {
     }
 }
 
-fn argmax(p: &[f32]) -> u16 {
-    let mut best = 0;
-    for (i, &x) in p.iter().enumerate() {
-        if x > p[best] {
-            best = i;
-        }
-    }
-    best as u16
-}
-
 impl ContinualLearner for AnnLearner {
     fn name(&self) -> &'static str {
-        self.method.name()
+        MethodId::ann(self.strategy).name()
     }
 
     fn learn_task(&mut self, task_id: usize, task: &TaskData, progress: &mut dyn FnMut(&Progress)) {
@@ -531,7 +492,7 @@ impl ContinualLearner for AnnLearner {
             self.n_heads()
         );
         self.add_head(task.n_classes);
-        let lwf_on = self.method == Method::Lwf && task_id > 0;
+        let lwf_on = self.strategy == Strategy::Lwf && task_id > 0;
         let old: Vec<Vec<f32>> = if lwf_on {
             let xs: Vec<&SpikeTrain> = task.train.iter().map(|s| &s.spikes).collect();
             self.record_logits(&xs, task_id)
@@ -549,8 +510,8 @@ impl ContinualLearner for AnnLearner {
                 old: old.get(i).map_or(&[][..], |v| &v[..]),
             })
             .collect();
-        match self.method {
-            Method::Vcl => self.train_vcl(&items, task_id, task_id, progress),
+        match self.strategy {
+            Strategy::Vcl => self.train_vcl(&items, task_id, task_id, progress),
             _ => {
                 if let Some(si) = &mut self.si {
                     si.begin_task(&self.trunk);
@@ -567,7 +528,7 @@ impl ContinualLearner for AnnLearner {
                 if let Some(si) = &mut self.si {
                     si.end_task(&self.trunk, self.cfg.si_xi);
                 }
-                if self.method == Method::Ewc {
+                if self.strategy == Strategy::Ewc {
                     let fisher = self.sampled_fisher(&task.train, task_id);
                     self.ewc.push(EwcAnchor {
                         fisher,
@@ -579,7 +540,7 @@ impl ContinualLearner for AnnLearner {
     }
 
     fn is_joint(&self) -> bool {
-        self.method == Method::Joint
+        self.strategy == Strategy::Joint
     }
 
     fn learn_joint(&mut self, tasks: &[TaskData], progress: &mut dyn FnMut(&Progress)) {
@@ -602,21 +563,44 @@ impl ContinualLearner for AnnLearner {
         self.train_point(&items, &heads, None, 0, progress);
     }
 
-    /// A task whose head does not exist yet (the protocol's untrained row) predicts class 0, as
-    /// the other learners' untrained heads do.
-    fn predict(&self, task_id: usize, samples: &[Sample]) -> Vec<u16> {
+    /// Softmax of head `task_id` (VCL: averaged over MC weight samples); `predict` is its argmax. A
+    /// task whose head does not exist yet (the protocol's untrained row) answers class 0, as the
+    /// other learners' untrained heads do.
+    fn predict_proba(&self, task_id: usize, samples: &[Sample]) -> Vec<Vec<f32>> {
         if task_id >= self.n_heads() {
-            return vec![0; samples.len()];
+            return vec![vec![1.0]; samples.len()];
         }
-        self.predict_proba(task_id, samples)
-            .iter()
-            .map(|p| argmax(p))
-            .collect()
+        let xs: Vec<&SpikeTrain> = samples.iter().map(|s| &s.spikes).collect();
+        match &self.vcl {
+            None => self.proba_with(&self.trunk, &self.heads[task_id], &xs),
+            Some(v) => {
+                let mut rng = Xoshiro256PlusPlus::seed_from_u64(
+                    self.seed ^ 0x005e_ed0f_9e37_79b9 ^ (task_id as u64) << 40,
+                );
+                let s_count = self.cfg.vcl_test_samples.max(1);
+                let (mut eps, mut wt, mut wh) = (Vec::new(), Vec::new(), Vec::new());
+                let mut mean: Vec<Vec<f32>> = Vec::new();
+                for _ in 0..s_count {
+                    v.trunk.sample(&mut rng, &mut eps, &mut wt);
+                    v.heads[task_id].sample(&mut rng, &mut eps, &mut wh);
+                    let p = self.proba_with(&wt, &wh, &xs);
+                    if mean.is_empty() {
+                        mean = vec![vec![0.0; p.first().map_or(0, |r| r.len())]; p.len()];
+                    }
+                    for (m, r) in mean.iter_mut().zip(&p) {
+                        for (a, &b) in m.iter_mut().zip(r) {
+                            *a += b / s_count as f32;
+                        }
+                    }
+                }
+                mean
+            }
+        }
     }
 
     fn trunk_params(&self) -> usize {
         let n = self.shape.len();
-        if self.method == Method::Vcl {
+        if self.strategy == Strategy::Vcl {
             2 * n
         } else {
             n
@@ -628,7 +612,7 @@ impl ContinualLearner for AnnLearner {
             Some(v) => v.heads.iter().map(|h| h.mu.len()).sum(),
             None => self.heads.iter().map(Vec::len).sum(),
         };
-        if self.method == Method::Vcl {
+        if self.strategy == Strategy::Vcl {
             2 * n
         } else {
             n

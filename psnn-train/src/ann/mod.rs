@@ -12,15 +12,6 @@ mod tests;
 pub mod trunk;
 pub mod vcl;
 
-pub use config::{AnnConfig, Method};
+pub use config::AnnConfig;
 pub use learner::AnnLearner;
 pub use trunk::{TrunkCache, TrunkShape};
-
-use crate::learner::ContinualLearner;
-
-/// The ANN learner for a method name (`ann-naive`, `ann-ewc`, `ann-si`, `ann-lwf`, `ann-vcl`,
-/// `ann-jt`), or `None` for any other name.
-pub fn build_learner(name: &str, cfg: &AnnConfig, seed: u64) -> Option<Box<dyn ContinualLearner>> {
-    Method::from_name(name)
-        .map(|m| Box::new(AnnLearner::new(m, cfg, seed)) as Box<dyn ContinualLearner>)
-}

@@ -1,7 +1,8 @@
 //! End-to-end behaviour of the ANN learners on small, learnable toy tasks.
 
-use super::{AnnConfig, AnnLearner, Method, TrunkShape};
+use super::{AnnConfig, AnnLearner, TrunkShape};
 use crate::learner::ContinualLearner;
+use crate::method::{MethodId, Strategy};
 use psnn_data::{Sample, SpikeTrain, TaskData};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
@@ -81,13 +82,13 @@ fn tasks() -> Vec<TaskData> {
 #[test]
 fn every_method_learns_each_toy_task() {
     let ts = tasks();
-    for m in Method::ALL {
+    for m in Strategy::ALL {
         let mut l = AnnLearner::with_shape(m, &cfg(), shape(), 7);
         if l.is_joint() {
             l.learn_joint(&ts, &mut |_| {});
             for (k, t) in ts.iter().enumerate() {
                 let a = accuracy(&l, k, t);
-                assert!(a > 0.9, "{} task {k}: {a}", m.name());
+                assert!(a > 0.9, "{} task {k}: {a}", MethodId::ann(m).name());
             }
         } else {
             for (k, t) in ts.iter().enumerate() {
@@ -96,7 +97,7 @@ fn every_method_learns_each_toy_task() {
                 assert!(
                     a > 0.9,
                     "{} task {k} right after learning it: {a}",
-                    m.name()
+                    MethodId::ann(m).name()
                 );
             }
         }
@@ -106,15 +107,15 @@ fn every_method_learns_each_toy_task() {
 #[test]
 fn strategies_keep_their_state_and_count_parameters_like_the_paper() {
     let ts = tasks();
-    let mut ewc = AnnLearner::with_shape(Method::Ewc, &cfg(), shape(), 1);
+    let mut ewc = AnnLearner::with_shape(Strategy::Ewc, &cfg(), shape(), 1);
     ewc.learn_task(0, &ts[0], &mut |_| {});
     let f = ewc.ewc_fishers();
     assert_eq!(f.len(), 1);
     assert!(f[0].iter().all(|&x| x >= 0.0) && f[0].iter().any(|&x| x > 0.0));
-    let mut si = AnnLearner::with_shape(Method::Si, &cfg(), shape(), 1);
+    let mut si = AnnLearner::with_shape(Strategy::Si, &cfg(), shape(), 1);
     si.learn_task(0, &ts[0], &mut |_| {});
     assert!(si.si_importance().unwrap().iter().any(|&x| x > 0.0));
-    let mut vcl = AnnLearner::with_shape(Method::Vcl, &cfg(), shape(), 1);
+    let mut vcl = AnnLearner::with_shape(Strategy::Vcl, &cfg(), shape(), 1);
     vcl.learn_task(0, &ts[0], &mut |_| {});
     let lv = vcl.trunk_logvar().unwrap();
     assert!(lv.iter().any(|&x| x != -10.0), "log-variances never moved");
@@ -122,7 +123,7 @@ fn strategies_keep_their_state_and_count_parameters_like_the_paper() {
     assert_eq!(ewc.trunk_params(), shape().len());
     assert_eq!(ewc.head_params(), 10 * 4 + 4);
     assert_eq!(vcl.head_params(), 2 * (10 * 4 + 4));
-    let paper = AnnLearner::new(Method::Vcl, &AnnConfig::default(), 0);
+    let paper = AnnLearner::new(Strategy::Vcl, &AnnConfig::default(), 0);
     assert_eq!(paper.trunk_params(), 303_360);
 }
 
@@ -131,13 +132,13 @@ fn penalties_keep_the_important_weights_near_the_old_optimum() {
     // After task b, the importance-weighted distance Σ F_i (θ_i − θ_a,i)² from task a's optimum must be
     // much smaller with EWC (and Σ Ω_i (θ_i − θ_a,i)² with SI) than with plain fine-tuning.
     let ts = [toy_task("a", 4, 0, 12, 1), toy_task("b", 4, 4, 12, 2)];
-    let run = |m: Method, c: AnnConfig| {
+    let run = |m: Strategy, c: AnnConfig| {
         let mut l = AnnLearner::with_shape(m, &c, shape(), 3);
         l.learn_task(0, &ts[0], &mut |_| {});
         let theta_a = l.trunk_weights().to_vec();
         let imp = match m {
-            Method::Ewc => l.ewc_fishers()[0].to_vec(),
-            Method::Si => l.si_importance().unwrap().to_vec(),
+            Strategy::Ewc => l.ewc_fishers()[0].to_vec(),
+            Strategy::Si => l.si_importance().unwrap().to_vec(),
             _ => Vec::new(),
         };
         l.learn_task(1, &ts[1], &mut |_| {});
@@ -150,9 +151,9 @@ fn penalties_keep_the_important_weights_near_the_old_optimum() {
             .map(|((&f, &x), &y)| (f * (x - y) * (x - y)) as f64)
             .sum()
     };
-    let (theta_naive_a, _, naive) = run(Method::Naive, cfg());
+    let (theta_naive_a, _, naive) = run(Strategy::Naive, cfg());
     let (theta_a, fisher, ewc) = run(
-        Method::Ewc,
+        Strategy::Ewc,
         AnnConfig {
             ewc_lambda: 1e4,
             ..cfg()
@@ -168,7 +169,7 @@ fn penalties_keep_the_important_weights_near_the_old_optimum() {
     );
     assert!(d_ewc < 0.2 * d_naive, "EWC {d_ewc} vs NAIVE {d_naive}");
     let (theta_si_a, omega, si) = run(
-        Method::Si,
+        Strategy::Si,
         AnnConfig {
             si_c: 10.0,
             ..cfg()
@@ -185,7 +186,7 @@ fn penalties_keep_the_important_weights_near_the_old_optimum() {
 #[test]
 fn same_seed_gives_identical_weights_on_any_thread_count() {
     let ts = tasks();
-    let train = |threads: usize, m: Method| {
+    let train = |threads: usize, m: Strategy| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
@@ -197,28 +198,27 @@ fn same_seed_gives_identical_weights_on_any_thread_count() {
             (l.trunk_weights().to_vec(), l.predict(0, &ts[0].test))
         })
     };
-    for m in [Method::Si, Method::Vcl, Method::Lwf] {
+    for m in [Strategy::Si, Strategy::Vcl, Strategy::Lwf] {
         let a = train(1, m);
         let b = train(2, m);
         let c = train(3, m);
-        assert_eq!(a, b, "{}", m.name());
-        assert_eq!(a, c, "{}", m.name());
+        assert_eq!(a, b, "{}", MethodId::ann(m).name());
+        assert_eq!(a, c, "{}", MethodId::ann(m).name());
     }
     let other = {
         let mut l =
-            AnnLearner::with_shape(Method::Si, &AnnConfig { epochs: 3, ..cfg() }, shape(), 12);
+            AnnLearner::with_shape(Strategy::Si, &AnnConfig { epochs: 3, ..cfg() }, shape(), 12);
         l.learn_task(0, &ts[0], &mut |_| {});
         l.trunk_weights().to_vec()
     };
-    assert_ne!(other, train(1, Method::Si).0);
+    assert_ne!(other, train(1, Strategy::Si).0);
 }
 
 #[test]
-fn build_learner_knows_exactly_the_ann_names() {
-    for m in Method::ALL {
-        let l = super::build_learner(m.name(), &AnnConfig::default(), 0).unwrap();
-        assert_eq!(l.name(), m.name());
-        assert_eq!(l.is_joint(), m == Method::Joint);
+fn every_strategy_has_an_ann_learner_named_after_its_method() {
+    for m in Strategy::ALL {
+        let l = AnnLearner::new(m, &AnnConfig::default(), 0);
+        assert_eq!(l.name(), MethodId::ann(m).name());
+        assert_eq!(l.is_joint(), m == Strategy::Joint);
     }
-    assert!(super::build_learner("psnn-vcl", &AnnConfig::default(), 0).is_none());
 }

@@ -294,6 +294,22 @@ impl ContinualLearner for MlpProbe {
         self.train_on(&all, progress);
     }
 
+    fn predict_proba(&self, task_id: usize, samples: &[Sample]) -> Vec<Vec<f32>> {
+        if task_id >= self.heads.len() || self.heads[task_id].0 == 0 {
+            return vec![vec![1.0]; samples.len()]; // untrained head
+        }
+        samples
+            .iter()
+            .map(|s| {
+                let z = self.logits(task_id, &self.hidden(&self.input(task_id, s)));
+                let m = z.iter().cloned().fold(f32::MIN, f32::max);
+                let e: Vec<f32> = z.iter().map(|v| (v - m).exp()).collect();
+                let sum: f32 = e.iter().sum();
+                e.iter().map(|v| v / sum).collect()
+            })
+            .collect()
+    }
+
     fn predict(&self, task_id: usize, samples: &[Sample]) -> Vec<u16> {
         if task_id >= self.heads.len() || self.heads[task_id].0 == 0 {
             return vec![0; samples.len()]; // untrained head

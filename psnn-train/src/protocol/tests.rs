@@ -85,6 +85,16 @@ impl ContinualLearner for Lookup {
             self.known[i] = t.test.iter().map(|s| (s.index, s.label)).collect();
         }
     }
+    fn predict_proba(&self, task_id: usize, samples: &[Sample]) -> Vec<Vec<f32>> {
+        self.predict(task_id, samples)
+            .into_iter()
+            .map(|label| {
+                let mut p = vec![0.0; label as usize + 1];
+                p[label as usize] = 1.0;
+                p
+            })
+            .collect()
+    }
     fn predict(&self, task_id: usize, samples: &[Sample]) -> Vec<u16> {
         samples
             .iter()

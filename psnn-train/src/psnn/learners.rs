@@ -1,4 +1,4 @@
-//! The three PSNN methods of the paper's Table II behind [`ContinualLearner`].
+//! The three PSNN methods of the paper's Table II: one [`ContinualLearner`] with a strategy.
 //!
 //! * PSNN-NAIVE: point-estimate PSNN, tasks in sequence, no CL strategy (lower bound).
 //! * PSNN-JT: the same network trained jointly on all tasks (each sample's loss through its own head).
@@ -13,6 +13,7 @@ use super::network::Network;
 use super::posterior::Gaussian;
 use super::trainer::{self, Item, KlTerm};
 use crate::learner::{ContinualLearner, Progress};
+use crate::method::{MethodId, Strategy};
 use psnn_data::{Sample, TaskData, N_CHANNELS};
 
 fn items(task: &TaskData, head: usize) -> Vec<Item<'_>> {
@@ -65,36 +66,119 @@ fn predict_or_untrained(
     trainer::predict(net, head, samples, cfg.eval, eval_seed(seed, head))
 }
 
-/// PSNN-NAIVE.
+/// The continual-learning strategies of the PSNN family.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PsnnStrategy {
+    /// PSNN-NAIVE: point estimates, tasks in sequence.
+    Naive,
+    /// PSNN-VCL: Gaussian posteriors, the last one as the next task's prior.
+    Vcl,
+    /// PSNN-JT: point estimates, all tasks at once.
+    Joint,
+}
+
+impl PsnnStrategy {
+    /// The PSNN form of `strategy`, if the family has one (it has no EWC, SI or LwF).
+    pub fn of(strategy: Strategy) -> Option<PsnnStrategy> {
+        match strategy {
+            Strategy::Naive => Some(PsnnStrategy::Naive),
+            Strategy::Vcl => Some(PsnnStrategy::Vcl),
+            Strategy::Joint => Some(PsnnStrategy::Joint),
+            Strategy::Ewc | Strategy::Si | Strategy::Lwf => None,
+        }
+    }
+
+    /// The method this strategy makes of the PSNN.
+    pub fn method(self) -> MethodId {
+        match self {
+            PsnnStrategy::Naive => MethodId::PSNN_NAIVE,
+            PsnnStrategy::Vcl => MethodId::PSNN_VCL,
+            PsnnStrategy::Joint => MethodId::PSNN_JT,
+        }
+    }
+}
+
+/// A PSNN method: the network, its hyper-parameters and the strategy that trains it.
 #[derive(Clone, Debug)]
-pub struct PsnnNaive {
+pub struct PsnnLearner {
     /// Hyper-parameters.
     pub cfg: PsnnConfig,
-    /// The network.
+    /// The network (VCL: μ and log σ² of every weight).
     pub net: Network,
+    strategy: PsnnStrategy,
+    /// VCL: prior of the next task's trunk, N(0, prior_var) before task 1, then the last posterior
+    /// (`None` for the point-estimate strategies).
+    trunk_prior: Option<Vec<Gaussian>>,
     seed: u64,
 }
 
-impl PsnnNaive {
-    /// A fresh point-estimate PSNN.
-    pub fn new(cfg: PsnnConfig, seed: u64) -> Self {
+impl PsnnLearner {
+    /// A fresh PSNN: point estimates, or for VCL a trunk posterior at `N(μ₀, exp(init_logvar))` with
+    /// prior N(0, prior_var).
+    pub fn new(strategy: PsnnStrategy, cfg: PsnnConfig, seed: u64) -> Self {
+        let vcl = strategy == PsnnStrategy::Vcl;
         let net = Network::new(
             cfg.neuron(),
             N_CHANNELS,
             &cfg.hidden,
             cfg.init_gain,
-            None,
+            vcl.then_some(cfg.init_logvar),
             seed,
         );
-        Self { cfg, net, seed }
+        let trunk_prior = vcl.then(|| {
+            net.trunk
+                .iter()
+                .map(|l| Gaussian::isotropic(l.mu.len(), cfg.prior_var))
+                .collect()
+        });
+        Self {
+            cfg,
+            net,
+            strategy,
+            trunk_prior,
+            seed,
+        }
     }
-}
 
-impl ContinualLearner for PsnnNaive {
-    fn name(&self) -> &'static str {
-        "psnn-naive"
+    /// Continue PSNN-VCL from a trained network (e.g. decoded from a model file): its posterior is
+    /// the prior of the next task, whose index is the number of heads it has.
+    pub fn resume(cfg: PsnnConfig, net: Network, seed: u64) -> Self {
+        assert!(
+            net.trunk.iter().all(|l| l.is_gaussian()),
+            "resume needs a VCL model"
+        );
+        let trunk_prior = Some(net.trunk.iter().map(Gaussian::of_layer).collect());
+        Self {
+            cfg,
+            net,
+            strategy: PsnnStrategy::Vcl,
+            trunk_prior,
+            seed,
+        }
     }
-    fn learn_task(&mut self, task_id: usize, task: &TaskData, progress: &mut dyn FnMut(&Progress)) {
+
+    /// The strategy.
+    pub fn strategy(&self) -> PsnnStrategy {
+        self.strategy
+    }
+
+    /// The trained network (what the runner exports and evaluates through psnn-core).
+    pub fn network(&self) -> &Network {
+        &self.net
+    }
+
+    /// How the network is queried at test time (so a device evaluation matches `predict`).
+    pub fn eval_mode(&self) -> super::EvalMode {
+        self.cfg.eval
+    }
+
+    /// PSNN-NAIVE's step (and PSNN-JT's on a single task): plain likelihood training.
+    fn learn_point(
+        &mut self,
+        task_id: usize,
+        task: &TaskData,
+        progress: &mut dyn FnMut(&Progress),
+    ) {
         ensure_head(
             &mut self.net,
             task_id,
@@ -115,136 +199,9 @@ impl ContinualLearner for PsnnNaive {
             progress,
         );
     }
-    fn predict(&self, task_id: usize, samples: &[Sample]) -> Vec<u16> {
-        predict_or_untrained(&self.net, task_id, samples, &self.cfg, self.seed)
-    }
-    fn trunk_params(&self) -> usize {
-        self.net.trunk_params()
-    }
-    fn head_params(&self) -> usize {
-        self.net.head_params()
-    }
-    fn psnn_network(&self) -> Option<&Network> {
-        Some(&self.net)
-    }
-    fn psnn_eval_mode(&self) -> Option<super::EvalMode> {
-        Some(self.cfg.eval)
-    }
-}
 
-/// PSNN-JT (multi-task upper bound): the point-estimate PSNN of [`PsnnNaive`], trained once on the
-/// union of all tasks (each batch from the union, each sample's loss through its own head).
-#[derive(Clone, Debug)]
-pub struct PsnnJoint {
-    /// The network and its hyper-parameters (shared with PSNN-NAIVE: only the data schedule differs).
-    pub inner: PsnnNaive,
-}
-
-impl PsnnJoint {
-    /// A fresh point-estimate PSNN for joint training.
-    pub fn new(cfg: PsnnConfig, seed: u64) -> Self {
-        Self {
-            inner: PsnnNaive::new(cfg, seed),
-        }
-    }
-}
-
-impl ContinualLearner for PsnnJoint {
-    fn name(&self) -> &'static str {
-        "psnn-jt"
-    }
-    fn learn_task(&mut self, task_id: usize, task: &TaskData, progress: &mut dyn FnMut(&Progress)) {
-        // Called only by runners that ignore `is_joint`: a single task is its own union.
-        self.inner.learn_task(task_id, task, progress);
-    }
-    fn is_joint(&self) -> bool {
-        true
-    }
-    fn learn_joint(&mut self, tasks: &[TaskData], progress: &mut dyn FnMut(&Progress)) {
-        let PsnnNaive { cfg, net, seed } = &mut self.inner;
-        let mut all = Vec::new();
-        for (k, t) in tasks.iter().enumerate() {
-            ensure_head(net, k, t.n_classes, cfg, *seed, false);
-            all.extend(items(t, k));
-        }
-        let heads: Vec<usize> = (0..tasks.len()).collect();
-        trainer::fit(net, &all, &heads, cfg, None, *seed, 0, progress);
-    }
-    fn predict(&self, task_id: usize, samples: &[Sample]) -> Vec<u16> {
-        self.inner.predict(task_id, samples)
-    }
-    fn trunk_params(&self) -> usize {
-        self.inner.trunk_params()
-    }
-    fn head_params(&self) -> usize {
-        self.inner.head_params()
-    }
-    fn psnn_network(&self) -> Option<&Network> {
-        self.inner.psnn_network()
-    }
-    fn psnn_eval_mode(&self) -> Option<super::EvalMode> {
-        self.inner.psnn_eval_mode()
-    }
-}
-
-/// PSNN-VCL.
-#[derive(Clone, Debug)]
-pub struct PsnnVcl {
-    /// Hyper-parameters.
-    pub cfg: PsnnConfig,
-    /// The network (μ and log σ² of every weight).
-    pub net: Network,
-    /// Prior of the next task's trunk: N(0, prior_var) before task 1, then the last posterior.
-    trunk_prior: Vec<Gaussian>,
-    seed: u64,
-}
-
-impl PsnnVcl {
-    /// A fresh PSNN-VCL (trunk posterior at `N(μ₀, exp(init_logvar))`, prior N(0, prior_var)).
-    pub fn new(cfg: PsnnConfig, seed: u64) -> Self {
-        let net = Network::new(
-            cfg.neuron(),
-            N_CHANNELS,
-            &cfg.hidden,
-            cfg.init_gain,
-            Some(cfg.init_logvar),
-            seed,
-        );
-        let trunk_prior = net
-            .trunk
-            .iter()
-            .map(|l| Gaussian::isotropic(l.mu.len(), cfg.prior_var))
-            .collect();
-        Self {
-            cfg,
-            net,
-            trunk_prior,
-            seed,
-        }
-    }
-
-    /// Continue from a trained network (e.g. decoded from a model file): its posterior is the prior of
-    /// the next task, whose index is the number of heads it has.
-    pub fn resume(cfg: PsnnConfig, net: Network, seed: u64) -> Self {
-        assert!(
-            net.trunk.iter().all(|l| l.is_gaussian()),
-            "resume needs a VCL model"
-        );
-        let trunk_prior = net.trunk.iter().map(Gaussian::of_layer).collect();
-        Self {
-            cfg,
-            net,
-            trunk_prior,
-            seed,
-        }
-    }
-}
-
-impl ContinualLearner for PsnnVcl {
-    fn name(&self) -> &'static str {
-        "psnn-vcl"
-    }
-    fn learn_task(&mut self, task_id: usize, task: &TaskData, progress: &mut dyn FnMut(&Progress)) {
+    /// PSNN-VCL's step: likelihood + KL to the prior, then this posterior becomes the next prior.
+    fn learn_vcl(&mut self, task_id: usize, task: &TaskData, progress: &mut dyn FnMut(&Progress)) {
         ensure_head(
             &mut self.net,
             task_id,
@@ -255,7 +212,7 @@ impl ContinualLearner for PsnnVcl {
         );
         let head_prior = Gaussian::isotropic(self.net.heads[task_id].mu.len(), self.cfg.prior_var);
         let kl = KlTerm {
-            trunk: self.trunk_prior.clone(),
+            trunk: self.trunk_prior.clone().expect("VCL keeps a trunk prior"),
             heads: vec![(task_id, head_prior)],
             n_data: task.train.len().max(1),
         };
@@ -279,7 +236,48 @@ impl ContinualLearner for PsnnVcl {
             super::curvature::sharpen(&mut self.net, &fisher, self.cfg.curvature, task.train.len());
         }
         // Alg. 1 line 6: this posterior is the next task's prior.
-        self.trunk_prior = self.net.trunk.iter().map(Gaussian::of_layer).collect();
+        self.trunk_prior = Some(self.net.trunk.iter().map(Gaussian::of_layer).collect());
+    }
+}
+
+impl ContinualLearner for PsnnLearner {
+    fn name(&self) -> &'static str {
+        self.strategy.method().name()
+    }
+    fn learn_task(&mut self, task_id: usize, task: &TaskData, progress: &mut dyn FnMut(&Progress)) {
+        match self.strategy {
+            PsnnStrategy::Vcl => self.learn_vcl(task_id, task, progress),
+            // PSNN-JT is called per task only by runners that ignore `is_joint`: a single task is
+            // its own union.
+            PsnnStrategy::Naive | PsnnStrategy::Joint => self.learn_point(task_id, task, progress),
+        }
+    }
+    fn is_joint(&self) -> bool {
+        self.strategy == PsnnStrategy::Joint
+    }
+    /// PSNN-JT (multi-task upper bound): the point-estimate PSNN trained once on the union of all
+    /// tasks (each batch from the union, each sample's loss through its own head).
+    fn learn_joint(&mut self, tasks: &[TaskData], progress: &mut dyn FnMut(&Progress)) {
+        assert!(
+            self.is_joint(),
+            "{} is not a joint-training method",
+            self.name()
+        );
+        let Self { cfg, net, seed, .. } = self;
+        let mut all = Vec::new();
+        for (k, t) in tasks.iter().enumerate() {
+            ensure_head(net, k, t.n_classes, cfg, *seed, false);
+            all.extend(items(t, k));
+        }
+        let heads: Vec<usize> = (0..tasks.len()).collect();
+        trainer::fit(net, &all, &heads, cfg, None, *seed, 0, progress);
+    }
+    fn predict_proba(&self, task_id: usize, samples: &[Sample]) -> Vec<Vec<f32>> {
+        if task_id >= self.net.heads.len() {
+            return vec![vec![1.0]; samples.len()];
+        }
+        let seed = eval_seed(self.seed, task_id);
+        trainer::predict_proba(&self.net, task_id, samples, self.cfg.eval, seed)
     }
     fn predict(&self, task_id: usize, samples: &[Sample]) -> Vec<u16> {
         predict_or_untrained(&self.net, task_id, samples, &self.cfg, self.seed)
@@ -289,11 +287,5 @@ impl ContinualLearner for PsnnVcl {
     }
     fn head_params(&self) -> usize {
         self.net.head_params()
-    }
-    fn psnn_network(&self) -> Option<&Network> {
-        Some(&self.net)
-    }
-    fn psnn_eval_mode(&self) -> Option<super::EvalMode> {
-        Some(self.cfg.eval)
     }
 }

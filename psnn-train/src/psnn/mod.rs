@@ -3,8 +3,8 @@
 //! Top-down: [`config`] holds every hyper-parameter the paper leaves open (with the reason for each
 //! default), [`network`] the layers (μ and, for VCL, log σ²), [`forward`] the stochastic forward pass that
 //! records what BPTT needs, [`backward`] the straight-through BPTT, [`posterior`] the Gaussian KL of
-//! Eq. 8, [`trainer`] the data-parallel mini-batch loop, and [`learners`] the three methods
-//! PSNN-NAIVE, PSNN-JT and PSNN-VCL behind [`crate::learner::ContinualLearner`].
+//! Eq. 8, [`trainer`] the data-parallel mini-batch loop, and [`learners`] the one learner whose
+//! strategy makes it PSNN-NAIVE, PSNN-JT or PSNN-VCL behind [`crate::learner::ContinualLearner`].
 //!
 //! The neuron itself is not defined here: every step calls `psnn_core::lif`.
 
@@ -20,7 +20,7 @@ pub mod posterior;
 pub mod trainer;
 
 pub use config::{EvalMode, PsnnConfig};
-pub use learners::{eval_seed, PsnnJoint, PsnnNaive, PsnnVcl};
+pub use learners::{eval_seed, PsnnLearner, PsnnStrategy};
 pub use network::{Layer, Network};
 
 /// The per-sample random stream of the forward pass (the one psnn-core's engine uses, so a trainer

@@ -339,8 +339,36 @@ pub fn sample_seed(seed: u64, k: usize) -> u64 {
     super::mix_seed(&[seed, k as u64])
 }
 
-/// Predicted labels through head `head` under `mode`; sample `k`, pass `p` uses the stream seeded with
-/// `sample_seed(seed, k) + p` — exactly what psnn-core's `mc_vote` does, so device and trainer agree.
+/// Votes of one sample through head `head` under `mode`: one per pass for the class with the most
+/// head spikes (ties to the lowest class); pass `p` uses the stream seeded with `base + p` — exactly
+/// what psnn-core's `mc_vote` does, so device and trainer agree. Deterministic firing is one pass.
+fn votes(
+    net: &Network,
+    head: usize,
+    sample: &Sample,
+    mode: super::EvalMode,
+    base: u64,
+    fwd: &mut Forward,
+) -> Vec<u32> {
+    let mut votes = vec![0u32; net.heads[head].n_out];
+    match mode {
+        super::EvalMode::Deterministic => {
+            let c = forward::counts::<super::SampleRng>(net, head, &sample.spikes, None, fwd);
+            votes[forward::argmax(&c) as usize] += 1;
+        }
+        super::EvalMode::Stochastic { passes } => {
+            for p in 0..passes.max(1) {
+                let mut rng = super::sample_rng(base.wrapping_add(p as u64));
+                let c = forward::counts(net, head, &sample.spikes, Some(&mut rng), fwd);
+                votes[forward::argmax(&c) as usize] += 1;
+            }
+        }
+    }
+    votes
+}
+
+/// Predicted labels through head `head` under `mode`: the class with the most votes (ties to the
+/// lowest), sample `k` voting with base seed `sample_seed(seed, k)`.
 pub fn predict(
     net: &Network,
     head: usize,
@@ -351,20 +379,28 @@ pub fn predict(
     samples
         .par_iter()
         .enumerate()
-        .map_init(Forward::default, |fwd, (k, s)| match mode {
-            super::EvalMode::Deterministic => forward::argmax(
-                &forward::counts::<super::SampleRng>(net, head, &s.spikes, None, fwd),
-            ),
-            super::EvalMode::Stochastic { passes } => {
-                let mut votes = vec![0u32; net.heads[head].n_out];
-                let base = sample_seed(seed, k);
-                for p in 0..passes.max(1) {
-                    let mut rng = super::sample_rng(base.wrapping_add(p as u64));
-                    let c = forward::counts(net, head, &s.spikes, Some(&mut rng), fwd);
-                    votes[forward::argmax(&c) as usize] += 1;
-                }
-                forward::argmax(&votes)
-            }
+        .map_init(Forward::default, |fwd, (k, s)| {
+            forward::argmax(&votes(net, head, s, mode, sample_seed(seed, k), fwd))
+        })
+        .collect()
+}
+
+/// The vote distribution behind [`predict`]: per sample, the fraction of the Monte-Carlo passes
+/// that chose each class (deterministic firing: all on its one answer).
+pub fn predict_proba(
+    net: &Network,
+    head: usize,
+    samples: &[Sample],
+    mode: super::EvalMode,
+    seed: u64,
+) -> Vec<Vec<f32>> {
+    samples
+        .par_iter()
+        .enumerate()
+        .map_init(Forward::default, |fwd, (k, s)| {
+            let v = votes(net, head, s, mode, sample_seed(seed, k), fwd);
+            let n = v.iter().sum::<u32>() as f32;
+            v.iter().map(|&x| x as f32 / n).collect()
         })
         .collect()
 }
