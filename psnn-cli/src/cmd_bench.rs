@@ -2,7 +2,7 @@
 //! peak memory).
 
 use clap::Args;
-use psnn_train::method::MethodId;
+use psnn_cl::method::MethodId;
 use psnn_train::methods;
 
 use crate::cmd_common::{DataArgs, TrainArgs};

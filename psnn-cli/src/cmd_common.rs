@@ -4,11 +4,11 @@ use std::path::PathBuf;
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
+use psnn_cl::learner::Progress;
+use psnn_cl::method::{parse_methods, MethodId};
 use psnn_data::neutouch::{load_benchmark, NeuTouchConfig};
 use psnn_data::synthetic::{generate, SyntheticConfig};
 use psnn_data::Benchmark;
-use psnn_train::learner::Progress;
-use psnn_train::method::{parse_methods, MethodId};
 use psnn_train::methods::MethodConfig;
 use psnn_train::psnn::EvalMode;
 

@@ -1,5 +1,6 @@
 //! `gen-data` and `data-stats`: write the synthetic benchmark in the published NeuTouch layout, and
-//! print activity statistics (and, optionally, the calibration probes) of any benchmark.
+//! print activity statistics of any benchmark. (The calibration probes are psnn-data's `calibrate`
+//! example.)
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -9,10 +10,6 @@ use psnn_data::neutouch::{load_benchmark, write_benchmark, NeuTouchConfig};
 use psnn_data::stats::{task_stats, ONSET_THRESHOLD};
 use psnn_data::synthetic::{generate, SyntheticConfig};
 use psnn_data::Benchmark;
-use psnn_train::metrics::AccuracyMatrix;
-use psnn_train::probe::mlp::{MlpProbe, MlpProbeConfig};
-use psnn_train::probe::{calibrate, features, ProbeConfig, ProbeFeatures};
-use psnn_train::protocol::run_sequence;
 
 /// Options of the built-in synthetic benchmark.
 #[derive(Args, Debug)]
@@ -69,13 +66,6 @@ pub struct DataStatsArgs {
     pub crop: usize,
     #[command(flatten)]
     pub synthetic: SyntheticArgs,
-    /// Also run the linear calibration probes (on a validation split of each training set).
-    #[arg(long)]
-    pub probe: bool,
-    /// Also train a shared-trunk MLP probe sequentially and jointly (validation splits) and print
-    /// the accuracy matrix and forgetting: a cheap check that the task sequence causes forgetting.
-    #[arg(long)]
-    pub mlp: bool,
     /// Print the statistics as JSON instead of text.
     #[arg(long)]
     pub json: bool,
@@ -138,40 +128,11 @@ fn load(args: &DataStatsArgs) -> Result<(Benchmark, Option<f64>), String> {
 pub fn data_stats(args: &DataStatsArgs) -> Result<(), String> {
     let (bench, gen_secs) = load(args)?;
     let stats: Vec<_> = bench.tasks.iter().map(task_stats).collect();
-    let probes = if args.probe {
-        let counts = calibrate(&bench, 0.2, 1, &ProbeConfig::default());
-        let aligned = calibrate(
-            &bench,
-            0.2,
-            1,
-            &ProbeConfig {
-                features: ProbeFeatures::OnsetAligned {
-                    bands: 20,
-                    width: 3,
-                },
-                ..ProbeConfig::default()
-            },
-        );
-        Some((counts, aligned))
-    } else {
-        None
-    };
-    let mlp = if args.mlp {
-        Some(mlp_runs(&bench))
-    } else {
-        None
-    };
     if args.json {
         let v = serde_json::json!({
             "source": bench.source.to_string(),
             "generation_seconds": gen_secs,
             "tasks": stats,
-            "probe_channel_counts": probes.as_ref().map(|p| &p.0),
-            "probe_onset_aligned": probes.as_ref().map(|p| &p.1),
-            "mlp_probe": mlp.as_ref().map(|(seq, joint)| serde_json::json!({
-                "sequential": seq, "sequential_scores": seq.scores(),
-                "joint": joint, "joint_scores": joint.scores(),
-            })),
         });
         println!(
             "{}",
@@ -230,75 +191,5 @@ pub fn data_stats(args: &DataStatsArgs) -> Result<(), String> {
             println!("    {}", chunk.join("  "));
         }
     }
-    if let Some((counts, aligned)) = probes {
-        println!();
-        println!("linear probes (multinomial logistic regression; trained on 80 % of each training split, accuracy on the other 20 %):");
-        for ((name, a), (_, b)) in counts.iter().zip(&aligned) {
-            println!(
-                "  {name:<11} channel counts {:5.1} %   counts + onset-aligned activity {:5.1} %",
-                100.0 * a,
-                100.0 * b
-            );
-        }
-    }
-    if let Some((seq, joint)) = &mlp {
-        println!();
-        println!("MLP probe (trunk 64 ReLU, one head per task; onset-aligned features; 30 epochs/task, batch 20, Adam 1e-3; validation splits):");
-        print_matrix("sequential (naive fine-tuning)", seq);
-        print_matrix("joint (multi-task)", joint);
-    }
     Ok(())
-}
-
-/// Sequential and joint runs of the MLP probe on a validation carve-out of the training splits.
-fn mlp_runs(bench: &Benchmark) -> (AccuracyMatrix, AccuracyMatrix) {
-    let val = bench.split_validation(0.2, 1);
-    let cfg = MlpProbeConfig::default();
-    let dim = features(&val.tasks[0].train[0], cfg.features).len();
-    let mut seq = MlpProbe::new(cfg, dim);
-    let m_seq = run_sequence(&mut seq, &val, &mut |_| {});
-    let mut joint = MlpProbe::new(MlpProbeConfig { joint: true, ..cfg }, dim);
-    let m_joint = run_sequence(&mut joint, &val, &mut |_| {});
-    (m_seq, m_joint)
-}
-
-fn print_matrix(title: &str, m: &AccuracyMatrix) {
-    println!("  {title}");
-    println!(
-        "    {:<22}{}",
-        "",
-        m.tasks
-            .iter()
-            .map(|t| format!("{t:>12}"))
-            .collect::<String>()
-    );
-    let row = |name: &str, r: &[f64]| {
-        println!(
-            "    {name:<22}{}",
-            r.iter()
-                .map(|a| format!("{:>11.1}%", 100.0 * a))
-                .collect::<String>()
-        )
-    };
-    row("untrained", &m.untrained);
-    for (i, r) in m.rows.iter().enumerate() {
-        if let Some(r) = r {
-            let name = if m.is_sequential() {
-                format!("after {}", m.tasks[i])
-            } else {
-                "after joint training".into()
-            };
-            row(&name, r);
-        }
-    }
-    let s = m.scores();
-    let pct = |v: Option<f64>| v.map_or("n/a".to_string(), |x| format!("{:.1}", 100.0 * x));
-    println!(
-        "    ACC {} | BWT (paper, /T) {} | BWT (GEM, /(T-1)) {} | forgetting (Avalanche) {} | forgetting (Chaudhry) {}",
-        pct(s.acc),
-        pct(s.bwt_paper_div_t),
-        pct(s.bwt_gem_div_t_minus_1),
-        pct(s.forgetting_avalanche),
-        pct(s.forgetting_chaudhry)
-    );
 }

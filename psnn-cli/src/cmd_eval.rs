@@ -6,9 +6,9 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::{Args, ValueEnum};
+use psnn_cl::method::MethodId;
 use psnn_train::cache::RunCache;
 use psnn_train::experiment::{self, ExperimentConfig};
-use psnn_train::method::MethodId;
 use psnn_train::report::figure::{plot_acc, MethodAcc};
 
 use crate::cmd_common::{

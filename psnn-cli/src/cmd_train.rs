@@ -3,11 +3,11 @@
 use std::path::PathBuf;
 
 use clap::Args;
+use psnn_cl::method::MethodId;
+use psnn_cl::protocol::accuracy;
 use psnn_core::model::Numeric;
 use psnn_train::export::{decode_network, encode_network, write_atomic};
-use psnn_train::method::MethodId;
 use psnn_train::methods::{self, Learner};
-use psnn_train::protocol::accuracy;
 use psnn_train::psnn::PsnnLearner;
 
 use crate::cmd_common::{progress_bar, progress_message, DataArgs, TrainArgs};
@@ -86,7 +86,7 @@ pub fn run(a: &TrainCmd) -> Result<(), String> {
     };
     let pb = progress_bar(total as u64);
     let seed = a.seed;
-    let mut report = |p: &psnn_train::learner::Progress| {
+    let mut report = |p: &psnn_cl::learner::Progress| {
         pb.inc(1);
         pb.set_message(progress_message(method, seed, p));
     };

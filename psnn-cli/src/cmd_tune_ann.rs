@@ -4,12 +4,12 @@
 //! Slip) with reduced epochs and is scored by ACC (mean final accuracy) and BWT (Eq. 9).
 
 use clap::Args;
+use psnn_cl::learner::ContinualLearner;
+use psnn_cl::method::{Family, MethodId, Strategy};
+use psnn_cl::protocol::run_sequence;
 use psnn_data::synthetic::{generate, SyntheticConfig};
 use psnn_data::Benchmark;
 use psnn_train::ann::{AnnConfig, AnnLearner};
-use psnn_train::learner::ContinualLearner;
-use psnn_train::method::{Family, MethodId, Strategy};
-use psnn_train::protocol::run_sequence;
 use psnn_train::report::figure::{plot_acc, MethodAcc};
 use std::time::Instant;
 
@@ -96,7 +96,7 @@ pub struct RunResult {
 /// Run the task-incremental protocol (`protocol::run_sequence`) on `bench` (whose `test` sets
 /// are the validation carve-outs here).
 pub fn run_protocol(l: &mut dyn ContinualLearner, bench: &Benchmark, verbose: bool) -> RunResult {
-    let mut sink = |p: &psnn_train::learner::Progress| {
+    let mut sink = |p: &psnn_cl::learner::Progress| {
         if verbose {
             eprintln!(
                 "  task {} epoch {}/{} loss {:.4}",

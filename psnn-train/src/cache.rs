@@ -19,17 +19,17 @@ pub fn code_version() -> String {
 /// ANN baselines without psnn-core, the PSNN trainer and its device/export paths, which they never
 /// call). Unlike the git
 /// commit, it survives commits that change only documentation or the other family of methods.
-pub fn run_code_version(method: crate::method::MethodId) -> String {
-    let src = if method.family() == crate::method::Family::Ann {
+pub fn run_code_version(method: psnn_cl::method::MethodId) -> String {
+    let src = if method.family() == psnn_cl::method::Family::Ann {
         env!("PSNN_SRC_HASH_ANN")
     } else {
         env!("PSNN_SRC_HASH")
     };
     format!(
-        "{}+src:{src}+kernels:{:016x}+data:{:016x}",
+        "{}+src:{src}+kernels:{:016x}+cl:{:016x}",
         env!("CARGO_PKG_VERSION"),
         psnn_kernels::CODE_HASH,
-        psnn_data::CODE_HASH
+        psnn_cl::CODE_HASH
     )
 }
 

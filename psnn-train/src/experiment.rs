@@ -14,11 +14,11 @@ use serde_json::{json, Value};
 
 use crate::cache::{code_version, run_code_version, RunCache, RunKey};
 
-use crate::learner::Progress;
-use crate::method::MethodId;
 use crate::methods::{self, Learner, MethodConfig};
-use crate::metrics::{AccuracyMatrix, Summary};
 use crate::psnn::eval_seed;
+use psnn_cl::learner::Progress;
+use psnn_cl::method::MethodId;
+use psnn_cl::metrics::{AccuracyMatrix, Summary};
 use psnn_data::{Benchmark, Sample, TaskData};
 
 /// What to run.

@@ -1,14 +1,14 @@
 //! End-to-end properties of PSNN training: determinism across thread counts, exact resume from a
 //! model file, and PSNN-VCL forgetting less than PSNN-NAIVE on a small task sequence.
 
+use psnn_cl::learner::ContinualLearner;
+use psnn_cl::method::MethodId;
+use psnn_cl::protocol::accuracy;
 use psnn_core::model::Numeric;
 use psnn_data::synthetic::{generate, SyntheticConfig};
 use psnn_data::{Benchmark, Sample, SpikeTrain, TaskData};
 use psnn_train::export::{decode_network, encode_network};
-use psnn_train::learner::ContinualLearner;
-use psnn_train::method::MethodId;
 use psnn_train::methods::{build, Learner, MethodConfig};
-use psnn_train::protocol::accuracy;
 use psnn_train::psnn::trainer::{mean_loss, Item};
 use psnn_train::psnn::{PsnnConfig, PsnnLearner, PsnnStrategy};
 

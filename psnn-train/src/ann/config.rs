@@ -1,6 +1,6 @@
 //! Hyper-parameters of the ANN baselines.
 
-use crate::method::{MethodId, Strategy};
+use psnn_cl::method::{MethodId, Strategy};
 
 /// Training and strategy hyper-parameters. Defaults: the paper's protocol (batch 20, Adam 1e-3,
 /// 50 epochs, 150 steps) and penalty strengths chosen with `psnn-cli tune-ann` on a validation split

@@ -7,9 +7,9 @@ use super::head::{cross_entropy, distillation, head_backward, head_forward, init
 use super::si::SynapticIntelligence;
 use super::trunk::{TrunkCache, TrunkShape};
 use super::vcl::Gaussian;
-use crate::learner::{ContinualLearner, Progress};
-use crate::method::{MethodId, Strategy};
-use crate::optim::{Adam, AdamConfig};
+use psnn_cl::learner::{ContinualLearner, Progress};
+use psnn_cl::method::{MethodId, Strategy};
+use psnn_cl::optim::{Adam, AdamConfig};
 use psnn_data::{Sample, SpikeTrain, TaskData};
 use psnn_kernels::ThreadBudget;
 use rand::rngs::Xoshiro256PlusPlus;

@@ -1,8 +1,8 @@
 //! End-to-end behaviour of the ANN learners on small, learnable toy tasks.
 
 use super::{AnnConfig, AnnLearner, TrunkShape};
-use crate::learner::ContinualLearner;
-use crate::method::{MethodId, Strategy};
+use psnn_cl::learner::ContinualLearner;
+use psnn_cl::method::{MethodId, Strategy};
 use psnn_data::{Sample, SpikeTrain, TaskData};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};

@@ -1,7 +1,7 @@
 //! Hyper-parameters of PSNN / PSNN-VCL. The paper fixes the architecture (156→128→128→c), batch 20,
 //! Adam 1e-3 and 50 epochs; everything else is our choice, documented here with the reason.
 
-use crate::optim::AdamConfig;
+use psnn_cl::optim::AdamConfig;
 pub use psnn_core::NeuronParams;
 
 /// How a trained network is queried at evaluation time.
@@ -45,7 +45,7 @@ pub struct PsnnConfig {
     /// Learning-rate multiplier for log-variances (1.0 = same as μ).
     pub logvar_lr_scale: f32,
     /// Normalise the log-variances' Adam steps per layer instead of per weight
-    /// ([`crate::optim::Adam::tensorwise`]).
+    /// ([`psnn_cl::optim::Adam::tensorwise`]).
     pub logvar_tensorwise: bool,
     /// Initial weight std = `init_gain / sqrt(fan_in)` (the reference's N(0, 1/√fan_in)).
     pub init_gain: f32,

@@ -12,8 +12,8 @@ use super::config::PsnnConfig;
 use super::network::Network;
 use super::posterior::Gaussian;
 use super::trainer::{self, Item, KlTerm};
-use crate::learner::{ContinualLearner, Progress};
-use crate::method::{MethodId, Strategy};
+use psnn_cl::learner::{ContinualLearner, Progress};
+use psnn_cl::method::{MethodId, Strategy};
 use psnn_data::{Sample, TaskData, N_CHANNELS};
 
 fn items(task: &TaskData, head: usize) -> Vec<Item<'_>> {

@@ -4,7 +4,7 @@
 //! default), [`network`] the layers (μ and, for VCL, log σ²), [`forward`] the stochastic forward pass that
 //! records what BPTT needs, [`backward`] the straight-through BPTT, [`posterior`] the Gaussian KL of
 //! Eq. 8, [`trainer`] the data-parallel mini-batch loop, and [`learners`] the one learner whose
-//! strategy makes it PSNN-NAIVE, PSNN-JT or PSNN-VCL behind [`crate::learner::ContinualLearner`].
+//! strategy makes it PSNN-NAIVE, PSNN-JT or PSNN-VCL behind [`psnn_cl::learner::ContinualLearner`].
 //!
 //! The neuron itself is not defined here: every step calls `psnn_core::lif`.
 

@@ -15,8 +15,8 @@ use super::config::PsnnConfig;
 use super::forward::{self, Forward};
 use super::network::Network;
 use super::posterior::{self, Gaussian};
-use crate::learner::Progress;
-use crate::optim::{Adam, AdamConfig};
+use psnn_cl::learner::Progress;
+use psnn_cl::optim::{Adam, AdamConfig};
 use psnn_data::Sample;
 
 /// One training example routed through a head.

@@ -31,7 +31,7 @@
 //! ([`SyntheticConfig::difficulty`] scales all of it, see [`JITTER_AT_DIFFICULTY_1`]),
 //! polarity-1 : polarity-0 ≈ 1.7–1.9.
 //!
-//! # Measured (seed 0, difficulty 1; `psnn-cli data-stats --probe`)
+//! # Measured (seed 0, difficulty 1; `psnn-cli data-stats` and the `calibrate` example)
 //! | | Container | Object | Slip | real data (reference) |
 //! |---|---|---|---|---|
 //! | density | 4.9 % | 2.9 % | 1.9 % | ≈ 7.5 % (v0 containers, first 150 bins); 2–13 % overall |
@@ -70,7 +70,7 @@
 //! The FC+LSTM ANN-JT (`psnn-cli tune-ann --methods ann-jt --epochs 50`, seed 0) reached 94.0 %
 //! (96 / 86 / 100 %) with the intermediate cue; the full comparison is in the README.
 //!
-//! Linear probes (multinomial logistic regression, [`crate::probe`]; trained on 80 % of each
+//! Linear probes (multinomial logistic regression, the `calibrate` example; trained on 80 % of each
 //! training split, accuracy on the other 20 %, test splits untouched):
 //!
 //! | features | Container | Object | Slip |
@@ -84,9 +84,9 @@
 //! (second-contact lag, slosh, decay) lift the onset-aligned probe, which is a lower bound of what a
 //! temporal network can use. Slip validation sets have 16 samples (±10 %).
 //!
-//! Forgetting check with a non-spiking stand-in ([`crate::probe::mlp`]: shared 64-unit ReLU trunk
-//! on the onset-aligned features, one head per task, 30 epochs per task, batch 20, Adam 1e-3;
-//! validation splits; `psnn-cli data-stats --mlp`), seed 0:
+//! Forgetting check with a non-spiking stand-in (the `calibrate` example's MLP probe: shared
+//! 64-unit ReLU trunk on the onset-aligned features, one head per task, 30 epochs per task, batch
+//! 20, Adam 1e-3; validation splits; `cargo run -p psnn-data --example calibrate -- --mlp`), seed 0:
 //!
 //! | | Container | Object | Slip |
 //! |---|---|---|---|

@@ -7,8 +7,8 @@ use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
 
 use super::{features, ProbeFeatures};
-use crate::learner::{ContinualLearner, Progress};
-use crate::optim::{Adam, AdamConfig};
+use psnn_cl::learner::{ContinualLearner, Progress};
+use psnn_cl::optim::{Adam, AdamConfig};
 use psnn_data::{Sample, TaskData};
 
 /// Hyper-parameters of the MLP probe.
@@ -341,7 +341,7 @@ impl ContinualLearner for MlpProbe {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::protocol::run_sequence;
+    use psnn_cl::protocol::run_sequence;
     use psnn_data::synthetic::{generate, SyntheticConfig};
 
     /// The benchmark property the probe exists to check: a shared trunk trained on Container
