@@ -9,8 +9,8 @@ use psnn_cl::method::{parse_methods, MethodId};
 use psnn_data::neutouch::{load_benchmark, NeuTouchConfig};
 use psnn_data::synthetic::{generate, SyntheticConfig};
 use psnn_data::Benchmark;
+use psnn_spiking::EvalMode;
 use psnn_train::methods::MethodConfig;
-use psnn_train::psnn::EvalMode;
 
 /// Which data to use.
 #[derive(Args, Debug, Clone)]

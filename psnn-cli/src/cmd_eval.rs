@@ -129,7 +129,7 @@ pub fn run(a: &EvalCmd) -> Result<(), String> {
     doc["protocol"] = serde_json::json!({"name": tag, "seeds": cfg.seeds, "epochs": mc.epochs,
         "batch": mc.batch_size, "lr": mc.lr});
     let text = serde_json::to_string_pretty(&doc).map_err(|e| e.to_string())?;
-    psnn_train::export::write_atomic(&json, text.as_bytes()).map_err(|e| e.to_string())?;
+    psnn_spiking::export::write_atomic(&json, text.as_bytes()).map_err(|e| e.to_string())?;
     eprintln!("wrote {}", json.display());
     let fig = a
         .figure

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use psnn_core::model::Numeric;
-use psnn_train::export::{decode_network, encode_network};
+use psnn_spiking::export::{decode_network, encode_network};
 use psnn_train::firmware::{density_sweep, encode_vectors, write_assets, ReplayWindow};
 
 use crate::cmd_common::DataArgs;

@@ -6,9 +6,9 @@ use clap::Args;
 use psnn_cl::method::MethodId;
 use psnn_cl::protocol::accuracy;
 use psnn_core::model::Numeric;
-use psnn_train::export::{decode_network, encode_network, write_atomic};
+use psnn_spiking::export::{decode_network, encode_network, write_atomic};
+use psnn_spiking::PsnnLearner;
 use psnn_train::methods::{self, Learner};
-use psnn_train::psnn::PsnnLearner;
 
 use crate::cmd_common::{progress_bar, progress_message, DataArgs, TrainArgs};
 

@@ -146,7 +146,7 @@ pub fn run(a: &TuneCmd) -> Result<(), String> {
             &json!({"data": bench.source.to_string(), "results": results}),
         )
         .map_err(|e| e.to_string())?;
-        psnn_train::export::write_atomic(path, text.as_bytes()).map_err(|e| e.to_string())?;
+        psnn_spiking::export::write_atomic(path, text.as_bytes()).map_err(|e| e.to_string())?;
     }
     Ok(())
 }

@@ -15,11 +15,11 @@ use serde_json::{json, Value};
 use crate::cache::{code_version, run_code_version, RunCache, RunKey};
 
 use crate::methods::{self, Learner, MethodConfig};
-use crate::psnn::eval_seed;
 use psnn_cl::learner::Progress;
 use psnn_cl::method::MethodId;
 use psnn_cl::metrics::{AccuracyMatrix, Summary};
 use psnn_data::{Benchmark, Sample, TaskData};
+use psnn_spiking::eval_seed;
 
 /// What to run.
 #[derive(Clone, Debug)]
@@ -182,15 +182,15 @@ fn evaluate(
     };
     let (net, mode) = (psnn.network(), psnn.eval_mode());
     let dev = |e: &dyn std::fmt::Display| ExperimentError::Device(e.to_string());
-    let f = crate::export::encode_network(net, Numeric::F32).map_err(|e| dev(&e))?;
-    let q = crate::export::encode_network(net, Numeric::Fixed).map_err(|e| dev(&e))?;
+    let f = psnn_spiking::export::encode_network(net, Numeric::F32).map_err(|e| dev(&e))?;
+    let q = psnn_spiking::export::encode_network(net, Numeric::Fixed).map_err(|e| dev(&e))?;
     let mut out = Vec::new();
     for bytes in [&f, &q] {
         let model = Model::decode(bytes).map_err(|e| dev(&e))?;
         let mut row = Vec::new();
         for (j, t) in tasks.iter().enumerate() {
             let pred = if j < model.heads().len() {
-                crate::device::predict(&model, j, &t.test, mode, eval_seed(seed, j))
+                psnn_spiking::device::predict(&model, j, &t.test, mode, eval_seed(seed, j))
                     .map_err(|e| dev(&e))?
             } else {
                 vec![0; t.test.len()]

@@ -4,11 +4,8 @@
 
 pub mod ann;
 pub mod cache;
-pub mod device;
 pub mod experiment;
-pub mod export;
 pub mod firmware;
 pub mod methods;
 pub mod parallel;
-pub mod psnn;
 pub mod report;

@@ -7,9 +7,9 @@
 use std::ops::{Deref, DerefMut};
 
 use crate::ann::{AnnConfig, AnnLearner};
-use crate::psnn::{PsnnConfig, PsnnLearner, PsnnStrategy};
 use psnn_cl::learner::ContinualLearner;
 use psnn_cl::method::{Family, MethodId};
+use psnn_spiking::{PsnnConfig, PsnnLearner, PsnnStrategy};
 
 /// Settings shared by all methods (the protocol's) plus each family's own.
 #[derive(Clone, Debug, PartialEq)]

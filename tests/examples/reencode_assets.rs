@@ -4,7 +4,7 @@
 //! model (shapes, scales, every stored value) and rewrites the expected output, which must not change:
 //! `cargo run -p psnn-tests --example reencode_assets && git diff --stat firmware/assets`.
 use psnn_core::model::{Model, Numeric};
-use psnn_train::export::{decode_network, encode_network};
+use psnn_spiking::export::{decode_network, encode_network};
 use psnn_train::firmware::write_assets;
 use std::path::Path;
 

@@ -4,9 +4,9 @@
 use psnn_core::engine::{Engine, Mode};
 use psnn_core::model::{Model, Numeric};
 use psnn_data::{Sample, SpikeTrain};
-use psnn_train::psnn::forward::{self, Forward};
-use psnn_train::psnn::trainer::predict;
-use psnn_train::psnn::{sample_rng, EvalMode, Network, PsnnConfig};
+use psnn_spiking::forward::{self, Forward};
+use psnn_spiking::trainer::predict;
+use psnn_spiking::{sample_rng, EvalMode, Network, PsnnConfig};
 
 fn spikes(seed: u64, steps: usize, density_per_mille: u64) -> SpikeTrain {
     let mut s = seed;
@@ -31,7 +31,7 @@ fn net(gaussian: bool) -> Network {
 
 fn check_stepwise(gaussian: bool) {
     let net = net(gaussian);
-    let bytes = psnn_train::export::encode_network(&net, Numeric::F32).unwrap();
+    let bytes = psnn_spiking::export::encode_network(&net, Numeric::F32).unwrap();
     let model = Model::decode(&bytes).unwrap();
     let mut total_spikes = 0;
     for (head, seed) in [(0usize, 1u64), (1, 2), (0, 77)] {
@@ -82,7 +82,7 @@ fn gaussian_forward_is_bit_exact_with_core() {
 #[test]
 fn trainer_and_device_predictions_agree_in_every_mode() {
     let net = net(true);
-    let bytes = psnn_train::export::encode_network(&net, Numeric::F32).unwrap();
+    let bytes = psnn_spiking::export::encode_network(&net, Numeric::F32).unwrap();
     let model = Model::decode(&bytes).unwrap();
     let samples: Vec<Sample> = (0..12)
         .map(|k| Sample {
@@ -98,7 +98,7 @@ fn trainer_and_device_predictions_agree_in_every_mode() {
     ] {
         for head in 0..2 {
             let a = predict(&net, head, &samples, mode, 42);
-            let b = psnn_train::device::predict(&model, head, &samples, mode, 42).unwrap();
+            let b = psnn_spiking::device::predict(&model, head, &samples, mode, 42).unwrap();
             assert_eq!(a, b, "{mode:?} head {head}");
         }
     }

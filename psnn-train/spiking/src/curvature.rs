@@ -125,7 +125,7 @@ pub fn sharpen(net: &mut Network, fisher: &[Vec<f32>], gamma: f32, n_data: usize
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::psnn::network::Layer;
+    use crate::network::Layer;
     use psnn_data::synthetic::{generate, SyntheticConfig};
 
     #[test]

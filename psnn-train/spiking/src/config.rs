@@ -3,9 +3,10 @@
 
 use psnn_cl::optim::AdamConfig;
 pub use psnn_core::NeuronParams;
+use serde::Serialize;
 
 /// How a trained network is queried at evaluation time.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub enum EvalMode {
     /// Stochastic spikes (the trained regime); `passes` independent passes, each predicting the argmax
     /// of its spike counts, majority vote (ties to the lowest class) — psnn-core's `mc_vote`, pass `p`
@@ -19,7 +20,7 @@ pub enum EvalMode {
 }
 
 /// Everything a PSNN learner needs.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct PsnnConfig {
     /// Hidden layer widths (paper: 128, 128).
     pub hidden: Vec<usize>,

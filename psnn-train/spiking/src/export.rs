@@ -8,7 +8,7 @@ use std::path::Path;
 use psnn_core::model::{encode, encoded_len, LayerParts, Model, ModelParts, Numeric};
 use psnn_core::{DecodeError, EncodeError};
 
-use crate::psnn::{Layer, Network};
+use crate::{Layer, Network};
 
 /// Why a model could not be exported or imported.
 #[derive(Debug)]
@@ -114,7 +114,7 @@ pub fn decode_network(bytes: &[u8]) -> Result<Network, ExportError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::psnn::PsnnConfig;
+    use crate::PsnnConfig;
 
     #[test]
     fn f32_round_trip_is_exact_for_point_and_gaussian_networks() {

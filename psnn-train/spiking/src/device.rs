@@ -7,8 +7,8 @@ use psnn_core::model::{Model, Numeric};
 use psnn_core::EngineError;
 use rayon::prelude::*;
 
-use crate::psnn::trainer::sample_seed;
-use crate::psnn::EvalMode;
+use crate::trainer::sample_seed;
+use crate::EvalMode;
 use psnn_data::{Sample, SpikeTrain};
 
 /// A sample's spike train as a psnn-core input window.

@@ -1,26 +1,32 @@
-//! The probabilistic spiking network (PSNN) and its variational continual-learning form (PSNN-VCL).
+//! psnn-spiking: the probabilistic spiking network (PSNN) and its variational continual-learning
+//! form (PSNN-VCL), the family of methods that runs on psnn-core.
 //!
 //! Top-down: [`config`] holds every hyper-parameter the paper leaves open (with the reason for each
 //! default), [`network`] the layers (μ and, for VCL, log σ²), [`forward`] the stochastic forward pass that
 //! records what BPTT needs, [`backward`] the straight-through BPTT, [`posterior`] the Gaussian KL of
-//! Eq. 8, [`trainer`] the data-parallel mini-batch loop, and [`learners`] the one learner whose
-//! strategy makes it PSNN-NAIVE, PSNN-JT or PSNN-VCL behind [`psnn_cl::learner::ContinualLearner`].
+//! Eq. 8, [`trainer`] the data-parallel mini-batch loop, and [`learner`] the one learner whose
+//! strategy makes it PSNN-NAIVE, PSNN-JT or PSNN-VCL behind [`psnn_cl::ContinualLearner`]. Between
+//! the trainer and psnn-core: [`export`] converts a network to and from psnn-core's model file, and
+//! [`device`] evaluates a model file through psnn-core's engine (what runs on the sensor).
 //!
 //! The neuron itself is not defined here: every step calls `psnn_core::lif`.
+#![forbid(unsafe_code)]
 
 pub mod backward;
 pub mod config;
 pub mod curvature;
+pub mod device;
+pub mod export;
 pub mod forward;
 #[cfg(test)]
 mod gradcheck;
-pub mod learners;
+pub mod learner;
 pub mod network;
 pub mod posterior;
 pub mod trainer;
 
 pub use config::{EvalMode, PsnnConfig};
-pub use learners::{eval_seed, PsnnLearner, PsnnStrategy};
+pub use learner::{eval_seed, PsnnLearner, PsnnStrategy};
 pub use network::{Layer, Network};
 
 /// The per-sample random stream of the forward pass (the one psnn-core's engine uses, so a trainer
@@ -47,3 +53,5 @@ pub fn mix_seed(words: &[u64]) -> u64 {
     }
     h
 }
+
+psnn_build::code_version!(psnn_cl, psnn_data, psnn_kernels);

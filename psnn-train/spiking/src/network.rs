@@ -179,7 +179,7 @@ impl Network {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::psnn::PsnnConfig;
+    use crate::PsnnConfig;
 
     #[test]
     fn paper_parameter_counts() {
