@@ -4,12 +4,12 @@
 //! Slip) with reduced epochs and is scored by ACC (mean final accuracy) and BWT (Eq. 9).
 
 use clap::Args;
+use psnn_ann::{AnnConfig, AnnLearner};
 use psnn_cl::learner::ContinualLearner;
 use psnn_cl::method::{Family, MethodId, Strategy};
 use psnn_cl::protocol::run_sequence;
 use psnn_data::synthetic::{generate, SyntheticConfig};
 use psnn_data::Benchmark;
-use psnn_train::ann::{AnnConfig, AnnLearner};
 use psnn_train::report::figure::{plot_acc, MethodAcc};
 use std::time::Instant;
 
@@ -247,7 +247,7 @@ pub fn run(args: &TuneAnnArgs) -> Result<(), String> {
 
 /// Time forward + backward of batches of 20 Container samples through the paper's trunk.
 fn bench_batches(n: usize, data_seed: u64) -> Result<(), String> {
-    use psnn_train::ann::{TrunkCache, TrunkShape};
+    use psnn_ann::{TrunkCache, TrunkShape};
     let bench = generate(&SyntheticConfig {
         seed: data_seed,
         ..SyntheticConfig::default()

@@ -2,7 +2,6 @@
 //! the ANN baselines), continual-learning metrics, and export of models that `psnn-core` runs.
 #![forbid(unsafe_code)]
 
-pub mod ann;
 pub mod cache;
 pub mod experiment;
 pub mod firmware;

@@ -6,7 +6,7 @@
 
 use std::ops::{Deref, DerefMut};
 
-use crate::ann::{AnnConfig, AnnLearner};
+use psnn_ann::{AnnConfig, AnnLearner};
 use psnn_cl::learner::ContinualLearner;
 use psnn_cl::method::{Family, MethodId};
 use psnn_spiking::{PsnnConfig, PsnnLearner, PsnnStrategy};

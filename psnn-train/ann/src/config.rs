@@ -4,8 +4,8 @@ use psnn_cl::method::{MethodId, Strategy};
 
 /// Training and strategy hyper-parameters. Defaults: the paper's protocol (batch 20, Adam 1e-3,
 /// 50 epochs, 150 steps) and penalty strengths chosen with `psnn-cli tune-ann` on a validation split
-/// (see `psnn-train/src/ann/README.md`).
-#[derive(Clone, Debug, PartialEq)]
+/// (see `psnn-train/ann/README.md`).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct AnnConfig {
     /// Epochs per task (joint training: epochs over the union of the tasks).
     pub epochs: usize,

@@ -1,0 +1,3 @@
+fn main() {
+    psnn_build::bake(&[]);
+}
