@@ -3,7 +3,7 @@
 
 use clap::Args;
 use psnn_cl::method::MethodId;
-use psnn_train::methods;
+use psnn_train::registry;
 
 use crate::cmd_common::{DataArgs, TrainArgs};
 
@@ -33,7 +33,7 @@ pub fn run(a: &BenchCmd) -> Result<(), String> {
     let bench = a.data.load()?;
     let cfg = a.train.method_config();
     let method: MethodId = a.method.parse().map_err(|e| format!("{e}"))?;
-    let mut l = methods::build(method, &cfg, a.seed);
+    let mut l = registry::build(method, &cfg, a.seed);
     let threads = std::env::var("RAYON_NUM_THREADS").ok().unwrap_or_else(|| {
         std::thread::available_parallelism()
             .map_or(1, |n| n.get())

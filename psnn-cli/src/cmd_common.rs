@@ -10,7 +10,7 @@ use psnn_data::neutouch::{load_benchmark, NeuTouchConfig};
 use psnn_data::synthetic::{generate, SyntheticConfig};
 use psnn_data::Benchmark;
 use psnn_spiking::EvalMode;
-use psnn_train::methods::MethodConfig;
+use psnn_train::registry::MethodConfig;
 
 /// Which data to use.
 #[derive(Args, Debug, Clone)]

@@ -8,8 +8,8 @@ use std::time::Instant;
 use clap::{Args, ValueEnum};
 use psnn_cl::method::MethodId;
 use psnn_train::cache::RunCache;
-use psnn_train::experiment::{self, ExperimentConfig};
 use psnn_train::report::figure::{plot_acc, MethodAcc};
+use psnn_train::runner::{self, ExperimentConfig};
 
 use crate::cmd_common::{
     methods, parse_seeds, progress_bar, progress_message, DataArgs, TrainArgs,
@@ -102,7 +102,7 @@ pub fn run(a: &EvalCmd) -> Result<(), String> {
     );
     let pb = progress_bar(total);
     let started = Instant::now();
-    let report = experiment::run(&bench, &cfg, &|m, s, p| {
+    let report = runner::run(&bench, &cfg, &|m, s, p| {
         pb.inc(1);
         pb.set_message(progress_message(m, s, p));
     })

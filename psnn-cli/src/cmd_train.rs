@@ -8,7 +8,7 @@ use psnn_cl::protocol::accuracy;
 use psnn_core::model::Numeric;
 use psnn_spiking::export::{decode_network, encode_network, write_atomic};
 use psnn_spiking::PsnnLearner;
-use psnn_train::methods::{self, Learner};
+use psnn_train::registry::{self, Learner};
 
 use crate::cmd_common::{progress_bar, progress_message, DataArgs, TrainArgs};
 
@@ -66,9 +66,12 @@ pub fn run(a: &TrainCmd) -> Result<(), String> {
             (pc.tau, pc.v_th, pc.lambda, pc.base_sigma, pc.sigma_floor) =
                 (n.tau, n.v_th, n.lambda, n.base_sigma, n.sigma_floor);
             let start = net.heads.len();
-            (Learner::Psnn(PsnnLearner::resume(pc, net, a.seed)), start)
+            (
+                Learner::Psnn(Box::new(PsnnLearner::resume(pc, net, a.seed))),
+                start,
+            )
         }
-        None => (methods::build(method, &cfg, a.seed), 0),
+        None => (registry::build(method, &cfg, a.seed), 0),
     };
     let n = bench.tasks.len();
     if start >= n {

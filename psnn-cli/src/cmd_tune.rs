@@ -4,8 +4,8 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use psnn_train::experiment::{self, ExperimentConfig};
-use psnn_train::methods::MethodConfig;
+use psnn_train::registry::MethodConfig;
+use psnn_train::runner::{self, ExperimentConfig};
 use serde_json::json;
 
 use crate::cmd_common::{methods, parse_seeds, DataArgs, TrainArgs};
@@ -106,7 +106,7 @@ pub fn run(a: &TuneCmd) -> Result<(), String> {
             parallel: true,
         };
         let t = std::time::Instant::now();
-        let report = experiment::run(&bench, &cfg, &|_, _, _| {}).map_err(|e| e.to_string())?;
+        let report = runner::run(&bench, &cfg, &|_, _, _| {}).map_err(|e| e.to_string())?;
         let label: Vec<String> = point.iter().map(|(k, v)| format!("{k}={v}")).collect();
         for m in &report.methods {
             let acc = m.acc().map(|s| s.mean);

@@ -1,65 +1,14 @@
 //! The on-disk cache of finished runs: an interrupted `psnn-cli eval` resumes where it stopped.
 //!
-//! A run is stored under a key made of everything that determines its result — method, seed, the
-//! full configuration, the data source and the code version (crate version + a content hash of the
-//! sources the method depends on, baked in at build time). A cached run is reused only when the whole key matches exactly (the file holds the key,
-//! the file name only a hash of it); anything else is recomputed. Files are written atomically, so
-//! a crash never leaves a half-written entry that could be mistaken for a result.
+//! A run is stored under its [`RunKey`]: everything that determines its result. A cached run is
+//! reused only when the whole key matches exactly (the file holds the key, the file name only a
+//! hash of it); anything else is recomputed. Files are written atomically, so a crash never leaves a
+//! half-written entry that could be mistaken for a result.
 
 use serde::{de::DeserializeOwned, Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-/// The code version baked in at build time (`CARGO_PKG_VERSION` + `git describe`-like commit id).
-pub fn code_version() -> String {
-    format!("{}+{}", env!("CARGO_PKG_VERSION"), env!("PSNN_GIT_COMMIT"))
-}
-
-/// The version of the code a run of `method` depends on, for its cache key: the crate version and a
-/// content hash of the sources (psnn-train's and psnn-core's `.rs` files and `Cargo.lock`; for the
-/// ANN baselines without psnn-core, the PSNN trainer and its device/export paths, which they never
-/// call). Unlike the git
-/// commit, it survives commits that change only documentation or the other family of methods.
-pub fn run_code_version(method: psnn_cl::method::MethodId) -> String {
-    let src = if method.family() == psnn_cl::method::Family::Ann {
-        env!("PSNN_SRC_HASH_ANN")
-    } else {
-        env!("PSNN_SRC_HASH")
-    };
-    format!(
-        "{}+src:{src}+kernels:{:016x}+cl:{:016x}",
-        env!("CARGO_PKG_VERSION"),
-        psnn_kernels::CODE_HASH,
-        psnn_cl::CODE_HASH
-    )
-}
-
-/// Everything that determines a run's result.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct RunKey {
-    /// Method name.
-    pub method: String,
-    /// Run seed.
-    pub seed: u64,
-    /// The method and protocol configuration, serialised (e.g. its `Debug` or JSON form).
-    pub config: String,
-    /// Where the data came from (`DataSource` display) plus its task order.
-    pub data: String,
-    /// [`run_code_version`] of the build that computed the run.
-    pub code: String,
-}
-
-impl RunKey {
-    /// FNV-1a 64 of the key's JSON: a stable file name (collisions are caught by the key check).
-    pub fn hash(&self) -> u64 {
-        let text = serde_json::to_string(self).unwrap_or_default();
-        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-        for b in text.bytes() {
-            h ^= u64::from(b);
-            h = h.wrapping_mul(0x0000_0100_0000_01b3);
-        }
-        h
-    }
-}
+use crate::run_key::RunKey;
 
 #[derive(Serialize, Deserialize)]
 struct Entry<T> {
@@ -128,12 +77,13 @@ impl RunCache {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::run_key::code_version;
 
     fn key(seed: u64) -> RunKey {
         RunKey {
             method: "psnn-vcl".into(),
             seed,
-            config: "epochs=50".into(),
+            config: serde_json::json!({"epochs": 50}),
             data: "synthetic seed 0".into(),
             code: code_version(),
         }
@@ -148,7 +98,7 @@ mod tests {
         assert_eq!(c.get::<Vec<f64>>(&key(1)), Some(vec![0.5, 0.25]));
         assert_eq!(c.get::<Vec<f64>>(&key(2)), None);
         let mut other = key(1);
-        other.config = "epochs=49".into();
+        other.config = serde_json::json!({"epochs": 49});
         assert_eq!(c.get::<Vec<f64>>(&other), None);
         // A corrupted entry is a miss, not an error.
         std::fs::write(c.path(&key(1)), "{ not json").unwrap();

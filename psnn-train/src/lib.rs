@@ -1,10 +1,19 @@
-//! psnn-train: the host side of psnn — tactile continual-learning data, training (PSNN, PSNN-VCL and
-//! the ANN baselines), continual-learning metrics, and export of models that `psnn-core` runs.
+//! psnn-train: the benchmark runner of psnn — the method registry (a [`psnn_cl::MethodId`] → a
+//! learner of its family), the runner (one method × seed, or many in parallel, PSNN methods evaluated
+//! through psnn-core), the on-disk run cache and its keys, the report (JSON, text tables, figures)
+//! and the firmware's assets.
+//!
+//! The families and the harness are crates of their own under this folder: psnn-data (tactile spike
+//! data), psnn-cl (learner trait, protocol, metrics, optimiser), psnn-kernels (shared dense
+//! kernels), psnn-spiking (the PSNN family) and psnn-ann (the ANN baselines).
 #![forbid(unsafe_code)]
 
 pub mod cache;
-pub mod experiment;
 pub mod firmware;
-pub mod methods;
 pub mod parallel;
+pub mod registry;
 pub mod report;
+pub mod run_key;
+pub mod runner;
+
+psnn_build::code_version!(psnn_ann, psnn_spiking);

@@ -10,7 +10,7 @@ use psnn_data::{Benchmark, Sample, SpikeTrain, TaskData};
 use psnn_spiking::export::{decode_network, encode_network};
 use psnn_spiking::trainer::{mean_loss, Item};
 use psnn_spiking::{PsnnConfig, PsnnLearner, PsnnStrategy};
-use psnn_train::methods::{build, Learner, MethodConfig};
+use psnn_train::registry::{build, Learner, MethodConfig};
 
 fn small_bench(per_class: usize, n_steps: usize) -> Benchmark {
     generate(&SyntheticConfig {

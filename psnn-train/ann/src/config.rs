@@ -1,6 +1,6 @@
 //! Hyper-parameters of the ANN baselines.
 
-use psnn_cl::method::{MethodId, Strategy};
+use psnn_cl::method::Strategy;
 
 /// Training and strategy hyper-parameters. Defaults: the paper's protocol (batch 20, Adam 1e-3,
 /// 50 epochs, 150 steps) and penalty strengths chosen with `psnn-cli tune-ann` on a validation split
@@ -100,104 +100,57 @@ impl AnnConfig {
         Ok(())
     }
 
-    /// The settings a run of `method` reads, as text (the run cache's configuration key): the
-    /// protocol and network for every method plus that method's own knobs, so that re-tuning one
-    /// method's strength does not throw away the finished runs of the others. Exhaustive by
-    /// destructuring: a new field does not compile until it is placed here.
-    pub fn fingerprint(&self, method: Strategy) -> String {
-        let AnnConfig {
-            epochs,
-            batch,
-            lr,
-            t_steps,
-            forget_bias,
-            fc_relu,
-            ewc_lambda,
-            ewc_fisher_samples,
-            si_c,
-            si_xi,
-            si_path_total,
-            lwf_alpha,
-            lwf_temperature,
-            vcl_train_samples,
-            vcl_test_samples,
-            vcl_logvar_init,
-            vcl_prior_var,
-        } = self;
-        let common = format!(
-            "{} epochs={epochs} batch={batch} lr={lr:?} t_steps={t_steps} forget_bias={forget_bias:?} fc_relu={fc_relu}",
-            MethodId::ann(method).name()
-        );
-        let own = match method {
-            Strategy::Naive | Strategy::Joint => String::new(),
-            Strategy::Ewc => format!(
-                " ewc_lambda={ewc_lambda:?} ewc_fisher_samples={ewc_fisher_samples}"
-            ),
-            Strategy::Si => format!(
-                " si_c={si_c:?} si_xi={si_xi:?}{}",
-                if *si_path_total { " si_path_total=true" } else { "" }
-            ),
-            Strategy::Lwf => format!(
-                " lwf_alpha={lwf_alpha:?} lwf_temperature={lwf_temperature:?}"
-            ),
-            Strategy::Vcl => format!(
-                " vcl_train_samples={vcl_train_samples} vcl_test_samples={vcl_test_samples} vcl_logvar_init={vcl_logvar_init:?} vcl_prior_var={vcl_prior_var:?}"
-            ),
-        };
-        common + &own
+    /// The settings that only `strategy` reads (its penalty or posterior knobs); every ANN method
+    /// reads all the others (the protocol and the network). The run cache leaves the other
+    /// strategies' knobs out of a run's key, so that re-tuning one method's strength does not throw
+    /// away the finished runs of the others.
+    pub fn own_knobs(strategy: Strategy) -> &'static [&'static str] {
+        match strategy {
+            Strategy::Naive | Strategy::Joint => &[],
+            Strategy::Ewc => &["ewc_lambda", "ewc_fisher_samples"],
+            Strategy::Si => &["si_c", "si_xi", "si_path_total"],
+            Strategy::Lwf => &["lwf_alpha", "lwf_temperature"],
+            Strategy::Vcl => &[
+                "vcl_train_samples",
+                "vcl_test_samples",
+                "vcl_logvar_init",
+                "vcl_prior_var",
+            ],
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use psnn_cl::method::MethodId;
+
+    /// The settings every ANN method reads.
+    const COMMON: [&str; 6] = ["epochs", "batch", "lr", "t_steps", "forget_bias", "fc_relu"];
 
     #[test]
-    fn fingerprint_changes_with_the_methods_own_knobs_only() {
-        let base = AnnConfig::default();
-        let si = AnnConfig {
-            si_c: 3.0,
-            ..base.clone()
-        };
-        assert_ne!(base.fingerprint(Strategy::Si), si.fingerprint(Strategy::Si));
-        for m in [
-            Strategy::Naive,
-            Strategy::Ewc,
-            Strategy::Lwf,
-            Strategy::Vcl,
-            Strategy::Joint,
-        ] {
-            assert_eq!(
-                base.fingerprint(m),
-                si.fingerprint(m),
-                "{}",
-                MethodId::ann(m)
+    fn every_setting_is_common_or_one_strategys_own() {
+        let json = serde_json::to_value(AnnConfig::default()).unwrap();
+        let fields = json.as_object().unwrap();
+        for key in fields.keys() {
+            let owners = Strategy::ALL
+                .into_iter()
+                .filter(|&s| AnnConfig::own_knobs(s).contains(&key.as_str()))
+                .count();
+            let common = COMMON.contains(&key.as_str());
+            assert!(
+                (common && owners == 0) || (!common && owners == 1),
+                "`{key}`: place it in COMMON or in exactly one strategy's own_knobs"
             );
         }
-        let lr = AnnConfig {
-            lr: 3e-3,
-            ..base.clone()
-        };
-        for m in Strategy::ALL {
-            assert_ne!(
-                base.fingerprint(m),
-                lr.fingerprint(m),
-                "{}",
-                MethodId::ann(m)
-            );
-            assert!(base.fingerprint(m).starts_with(MethodId::ann(m).name()));
+        for s in Strategy::ALL {
+            for k in AnnConfig::own_knobs(s) {
+                assert!(
+                    fields.contains_key(*k),
+                    "{}: no setting `{k}`",
+                    MethodId::ann(s)
+                );
+            }
         }
-        let vcl = AnnConfig {
-            vcl_logvar_init: -6.0,
-            ..base.clone()
-        };
-        assert_ne!(
-            base.fingerprint(Strategy::Vcl),
-            vcl.fingerprint(Strategy::Vcl)
-        );
-        assert_eq!(
-            base.fingerprint(Strategy::Ewc),
-            vcl.fingerprint(Strategy::Ewc)
-        );
     }
 }

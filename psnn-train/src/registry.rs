@@ -1,6 +1,6 @@
 //! The method registry: a [`MethodId`] → a fresh learner of its family.
 //!
-//! Two families: the PSNN methods (`psnn::`) and the ANN (FC + LSTM) baselines (`ann::`). A
+//! Two families: the PSNN methods (psnn-spiking) and the ANN (FC + LSTM) baselines (psnn-ann). A
 //! [`Learner`] says which one it holds, so the runner can export a PSNN and evaluate it through
 //! psnn-core without asking the learner trait about families.
 
@@ -8,11 +8,13 @@ use std::ops::{Deref, DerefMut};
 
 use psnn_ann::{AnnConfig, AnnLearner};
 use psnn_cl::learner::ContinualLearner;
-use psnn_cl::method::{Family, MethodId};
+use psnn_cl::method::{Family, MethodId, Strategy};
 use psnn_spiking::{PsnnConfig, PsnnLearner, PsnnStrategy};
+use serde::Serialize;
+use serde_json::Value;
 
 /// Settings shared by all methods (the protocol's) plus each family's own.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct MethodConfig {
     /// Epochs per task (paper: 50).
     pub epochs: usize,
@@ -58,22 +60,43 @@ impl MethodConfig {
         c
     }
 
-    /// Everything that determines a run of `method` (for the run cache): the protocol and that
-    /// method family's own settings.
-    pub fn fingerprint(&self, method: MethodId) -> String {
+    /// Everything a run of `method` reads, as JSON (for the run cache): its family's configuration
+    /// with the protocol applied; for an ANN method without the other strategies' knobs
+    /// ([`AnnConfig::own_knobs`]).
+    pub fn fingerprint(&self, method: MethodId) -> Value {
         match method.family() {
-            Family::Ann => self.ann_config().fingerprint(method.strategy()),
-            Family::Psnn => format!("{:?}", self.psnn_config()),
+            Family::Psnn => json_of(&self.psnn_config()),
+            Family::Ann => {
+                let mut v = json_of(&self.ann_config());
+                if let Value::Object(fields) = &mut v {
+                    for other in Strategy::ALL
+                        .into_iter()
+                        .filter(|&s| s != method.strategy())
+                    {
+                        for knob in AnnConfig::own_knobs(other) {
+                            fields.remove(*knob);
+                        }
+                    }
+                }
+                v
+            }
         }
     }
 }
 
-/// A fresh learner of either family.
+/// `value` as JSON, through its text form so that f32 settings read as written (`0.001`, not their
+/// f64 widening `0.0010000000474974513`).
+fn json_of(value: &impl Serialize) -> Value {
+    let text = serde_json::to_string(value).expect("configurations serialise");
+    serde_json::from_str(&text).expect("serde_json reads what it writes")
+}
+
+/// A fresh learner of either family (boxed: both are a few hundred bytes of buffers and settings).
 pub enum Learner {
     /// A PSNN method (exportable to psnn-core).
-    Psnn(PsnnLearner),
+    Psnn(Box<PsnnLearner>),
     /// An ANN baseline.
-    Ann(AnnLearner),
+    Ann(Box<AnnLearner>),
 }
 
 impl Deref for Learner {
@@ -81,8 +104,8 @@ impl Deref for Learner {
 
     fn deref(&self) -> &Self::Target {
         match self {
-            Learner::Psnn(l) => l,
-            Learner::Ann(l) => l,
+            Learner::Psnn(l) => &**l,
+            Learner::Ann(l) => &**l,
         }
     }
 }
@@ -90,8 +113,8 @@ impl Deref for Learner {
 impl DerefMut for Learner {
     fn deref_mut(&mut self) -> &mut Self::Target {
         match self {
-            Learner::Psnn(l) => l,
-            Learner::Ann(l) => l,
+            Learner::Psnn(l) => &mut **l,
+            Learner::Ann(l) => &mut **l,
         }
     }
 }
@@ -102,9 +125,17 @@ pub fn build(method: MethodId, cfg: &MethodConfig, seed: u64) -> Learner {
         Family::Psnn => {
             let strategy = PsnnStrategy::of(method.strategy())
                 .expect("MethodId has PSNN methods only for strategies the PSNN implements");
-            Learner::Psnn(PsnnLearner::new(strategy, cfg.psnn_config(), seed))
+            Learner::Psnn(Box::new(PsnnLearner::new(
+                strategy,
+                cfg.psnn_config(),
+                seed,
+            )))
         }
-        Family::Ann => Learner::Ann(AnnLearner::new(method.strategy(), &cfg.ann_config(), seed)),
+        Family::Ann => Learner::Ann(Box::new(AnnLearner::new(
+            method.strategy(),
+            &cfg.ann_config(),
+            seed,
+        ))),
     }
 }
 

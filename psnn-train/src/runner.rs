@@ -1,4 +1,4 @@
-//! The evaluation runner: methods × seeds on one benchmark → accuracy matrices, summaries, JSON.
+//! The evaluation runner: methods × seeds on one benchmark → a [`Report`] of accuracy matrices.
 //!
 //! PSNN methods are evaluated **through psnn-core**: after each task the network is exported to an
 //! f32 and a fixed-point model file, decoded, and every test set is classified by the device engine
@@ -7,19 +7,20 @@
 
 use std::time::Instant;
 
-use psnn_core::model::{Model, Numeric};
-use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
-use serde_json::{json, Value};
-
-use crate::cache::{code_version, run_code_version, RunCache, RunKey};
-
-use crate::methods::{self, Learner, MethodConfig};
 use psnn_cl::learner::Progress;
 use psnn_cl::method::MethodId;
-use psnn_cl::metrics::{AccuracyMatrix, Summary};
+use psnn_cl::metrics::AccuracyMatrix;
+use psnn_core::model::{Model, Numeric};
 use psnn_data::{Benchmark, Sample, TaskData};
+use psnn_kernels::ThreadBudget;
 use psnn_spiking::eval_seed;
+use rayon::prelude::*;
+
+use crate::cache::RunCache;
+use crate::parallel::{spare_threads, RunSlot};
+use crate::registry::{self, Learner, MethodConfig};
+use crate::report::{MethodResult, Report, Run};
+use crate::run_key::RunKey;
 
 /// What to run.
 #[derive(Clone, Debug)]
@@ -38,24 +39,6 @@ pub struct ExperimentConfig {
     pub parallel: bool,
 }
 
-impl ExperimentConfig {
-    /// The cache key of one run on `bench`.
-    pub fn run_key(&self, method: MethodId, seed: u64, bench: &Benchmark) -> RunKey {
-        let tasks: Vec<String> = bench
-            .tasks
-            .iter()
-            .map(|t| format!("{}:{}/{}", t.name, t.train.len(), t.test.len()))
-            .collect();
-        RunKey {
-            method: method.name().to_string(),
-            seed,
-            config: format!("{} device={}", self.method.fingerprint(method), self.device),
-            data: format!("{} [{}]", bench.source, tasks.join(",")),
-            code: run_code_version(method),
-        }
-    }
-}
-
 /// Why an experiment could not run.
 #[derive(Debug)]
 pub enum ExperimentError {
@@ -72,71 +55,6 @@ impl std::fmt::Display for ExperimentError {
 }
 
 impl std::error::Error for ExperimentError {}
-
-/// One run (one method, one seed).
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct Run {
-    /// The seed.
-    pub seed: u64,
-    /// Accuracy matrix (f32 device engine for PSNN methods, else the learner's predict).
-    pub r: AccuracyMatrix,
-    /// Accuracy matrix on the fixed-point engine (PSNN methods evaluated on the device).
-    pub r_fixed: Option<AccuracyMatrix>,
-    /// Training seconds per task (one entry for joint training).
-    pub train_secs: Vec<f64>,
-    /// Sizes of the final f32 and fixed-point model files.
-    pub model_bytes: Option<(usize, usize)>,
-    /// Trunk parameters (the paper's #Params) and head parameters of the final model.
-    pub params: (usize, usize),
-    /// Whether this run came from the cache rather than being computed now.
-    #[serde(skip)]
-    pub cached: bool,
-}
-
-/// All runs of one method.
-#[derive(Clone, Debug)]
-pub struct MethodResult {
-    /// The method.
-    pub method: MethodId,
-    /// Trunk parameters (the paper's #Params).
-    pub params: usize,
-    /// Head parameters of the final model.
-    pub head_params: usize,
-    /// Runs in seed order.
-    pub runs: Vec<Run>,
-}
-
-impl MethodResult {
-    fn summary(&self, f: impl Fn(&Run) -> Option<f64>) -> Option<Summary> {
-        let v: Vec<f64> = self.runs.iter().filter_map(f).collect();
-        Summary::of(&v)
-    }
-    /// ACC across seeds.
-    pub fn acc(&self) -> Option<Summary> {
-        self.summary(|r| r.r.acc())
-    }
-    /// BWT (Eq. 9, divided by T) across seeds.
-    pub fn bwt(&self) -> Option<Summary> {
-        self.summary(|r| r.r.bwt_paper())
-    }
-    /// BWT divided by T − 1 (GEM paper form) across seeds.
-    pub fn bwt_gem(&self) -> Option<Summary> {
-        self.summary(|r| r.r.bwt_gem())
-    }
-    /// ACC of the fixed-point engine across seeds.
-    pub fn acc_fixed(&self) -> Option<Summary> {
-        self.summary(|r| r.r_fixed.as_ref().and_then(AccuracyMatrix::acc))
-    }
-}
-
-/// The whole experiment.
-#[derive(Clone, Debug)]
-pub struct Report {
-    /// Where the data came from.
-    pub data: String,
-    /// Results per method, in the requested order.
-    pub methods: Vec<MethodResult>,
-}
 
 fn accuracy(pred: &[u16], samples: &[Sample]) -> f64 {
     if samples.is_empty() {
@@ -215,7 +133,11 @@ pub fn run_one(
     cfg: &ExperimentConfig,
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<Run, ExperimentError> {
-    let mut learner = methods::build(method, &cfg.method, seed);
+    let mut learner = registry::build(method, &cfg.method, seed);
+    if let Learner::Ann(a) = &mut learner {
+        // The trunk splits its recurrence only while the pool has a thread no run in flight uses.
+        a.set_threads(ThreadBudget::Shared(spare_threads));
+    }
     let tasks = &bench.tasks;
     let n = tasks.len();
     let (b, _, _) = evaluate(&learner, tasks, seed, cfg.device)?;
@@ -277,12 +199,12 @@ pub fn run(
         .flat_map(|(i, &m)| cfg.seeds.iter().map(move |&s| (i, m, s)))
         .collect();
     let one = |&(_, method, seed): &(usize, MethodId, u64)| -> Result<Run, ExperimentError> {
-        let key = cfg.run_key(method, seed, bench);
+        let key = RunKey::of(cfg, method, seed, bench);
         if let Some(mut r) = cfg.cache.as_ref().and_then(|c| c.get::<Run>(&key)) {
             r.cached = true;
             return Ok(r);
         }
-        let slot = crate::parallel::RunSlot::enter();
+        let slot = RunSlot::enter();
         let r = run_one(method, seed, bench, cfg, &mut |p| progress(method, seed, p))?;
         drop(slot);
         if let Some(c) = &cfg.cache {
@@ -317,165 +239,6 @@ pub fn run(
         data: bench.source.to_string(),
         methods: methods_out,
     })
-}
-
-fn summary_json(s: Option<Summary>) -> Value {
-    match s {
-        Some(s) => {
-            json!({"mean": s.mean, "sem": if s.sem.is_finite() { json!(s.sem) } else { Value::Null }, "n": s.n})
-        }
-        None => Value::Null,
-    }
-}
-
-fn rows_json(m: &AccuracyMatrix) -> Value {
-    json!(m.rows)
-}
-
-impl Report {
-    /// The JSON document of `psnn-cli eval --json`.
-    pub fn to_json(&self) -> Value {
-        let mut methods = serde_json::Map::new();
-        for m in &self.methods {
-            let runs: Vec<Value> = m
-                .runs
-                .iter()
-                .map(|r| {
-                    json!({
-                        "seed": r.seed,
-                        "R": rows_json(&r.r),
-                        "acc": r.r.acc(),
-                        "bwt": r.r.bwt_paper(),
-                        "bwt_gem": r.r.bwt_gem(),
-                        "untrained": r.r.untrained,
-                        "R_fixed": r.r_fixed.as_ref().map(rows_json),
-                        "acc_fixed": r.r_fixed.as_ref().and_then(AccuracyMatrix::acc),
-                        "train_secs": r.train_secs,
-                        "model_bytes": r.model_bytes.map(|(f, q)| json!({"f32": f, "fixed": q})),
-                    })
-                })
-                .collect();
-            let gap = match (m.acc(), m.acc_fixed()) {
-                (Some(a), Some(q)) => json!(a.mean - q.mean),
-                _ => Value::Null,
-            };
-            methods.insert(
-                m.method.name().to_string(),
-                json!({
-                    "params": m.params,
-                    "head_params": m.head_params,
-                    "acc": summary_json(m.acc()),
-                    "bwt": summary_json(m.bwt()),
-                    "bwt_gem": summary_json(m.bwt_gem()),
-                    "acc_fixed": summary_json(m.acc_fixed()),
-                    "quantisation_gap": gap,
-                    "tasks": m.runs.first().map(|r| r.r.tasks.clone()),
-                    "runs": runs,
-                }),
-            );
-        }
-        // `code`: the build that wrote the report; cached runs in it came from builds with the same
-        // source hash (`cache::run_code_version`).
-        json!({"data": self.data, "code": code_version(), "methods": methods})
-    }
-
-    /// The paper's Table II: #Params (trunk, millions), ACC (%) mean ± SEM, BWT (Eq. 9) mean ± SEM,
-    /// grouped into lower bounds, CL methods and upper bounds; N/A where a metric does not apply.
-    pub fn table_ii(&self) -> String {
-        let seeds = self.methods.iter().map(|m| m.runs.len()).max().unwrap_or(0);
-        let mut out = format!(
-            "Table II — {seeds} seed(s), mean ± SEM; data: {}\n",
-            self.data
-        );
-        out += &format!(
-            "{:<13} {:<11} {:>8}  {:>15}  {:>15}\n",
-            "", "Method", "#Params", "ACC (%)", "BWT (Eq. 9)"
-        );
-        let mut last_group = String::new();
-        for m in &self.methods {
-            let group = m.method.group().to_string();
-            let label = if group != last_group { &group[..] } else { "" };
-            last_group.clone_from(&group);
-            let acc = match m.acc() {
-                Some(s) if s.sem.is_finite() => {
-                    format!("{:.2} ± {:.2}", 100.0 * s.mean, 100.0 * s.sem)
-                }
-                Some(s) => format!("{:.2}", 100.0 * s.mean),
-                None => "N/A".into(),
-            };
-            let bwt = match m.bwt() {
-                Some(s) if s.sem.is_finite() => format!("{:+.2} ± {:.2}", s.mean, s.sem),
-                Some(s) => format!("{:+.2}", s.mean),
-                None => "N/A".into(),
-            };
-            out += &format!(
-                "{:<13} {:<11} {:>7.3}M  {:>15}  {:>15}\n",
-                label,
-                m.method.name().to_uppercase(),
-                m.params as f64 / 1e6,
-                acc,
-                bwt
-            );
-        }
-        out
-    }
-
-    /// A human-readable table (one line per method) plus each run's final accuracy row.
-    pub fn table(&self) -> String {
-        let pct = |s: Option<Summary>| match s {
-            Some(s) if s.sem.is_finite() => {
-                format!("{:6.2} ± {:5.2}", 100.0 * s.mean, 100.0 * s.sem)
-            }
-            Some(s) => format!("{:6.2}        ", 100.0 * s.mean),
-            None => "   n/a         ".to_string(),
-        };
-        let num = |s: Option<Summary>| match s {
-            Some(s) if s.sem.is_finite() => format!("{:+.3} ± {:.3}", s.mean, s.sem),
-            Some(s) => format!("{:+.3}        ", s.mean),
-            None => "  n/a          ".to_string(),
-        };
-        let mut out = format!("data: {}\n", self.data);
-        out += "method       #Params  ACC(%) f32        BWT (Eq.9, /T)   BWT (/(T-1))     ACC(%) fixed     gap\n";
-        for m in &self.methods {
-            let gap = match (m.acc(), m.acc_fixed()) {
-                (Some(a), Some(q)) => format!("{:+.2}", 100.0 * (a.mean - q.mean)),
-                _ => "n/a".into(),
-            };
-            out += &format!(
-                "{:<12} {:>7}  {}  {}  {}  {}  {}\n",
-                m.method.name(),
-                m.params,
-                pct(m.acc()),
-                num(m.bwt()),
-                num(m.bwt_gem()),
-                pct(m.acc_fixed()),
-                gap
-            );
-            for r in &m.runs {
-                let rows: Vec<String> =
-                    r.r.rows
-                        .iter()
-                        .map(|row| match row {
-                            Some(v) => format!(
-                                "[{}]",
-                                v.iter()
-                                    .map(|x| format!("{:.3}", x))
-                                    .collect::<Vec<_>>()
-                                    .join(" ")
-                            ),
-                            None => "-".into(),
-                        })
-                        .collect();
-                out += &format!(
-                    "    seed {:<4} R = {}  train {:.1}s\n",
-                    r.seed,
-                    rows.join(" "),
-                    r.train_secs.iter().sum::<f64>()
-                );
-            }
-        }
-        out
-    }
 }
 
 #[cfg(test)]
