@@ -1,8 +1,12 @@
 //! `psnn-cli bench`: training speed of one method on the full protocol (s/epoch per task, total time,
-//! peak memory).
+//! peak memory), or of the ANN trunk's forward + backward pass alone (`--trunk-batches`).
+
+use std::time::Instant;
 
 use clap::Args;
+use psnn_ann::{TrunkCache, TrunkShape};
 use psnn_cl::method::MethodId;
+use psnn_data::Benchmark;
 use psnn_train::registry;
 
 use crate::cmd_common::{DataArgs, TrainArgs};
@@ -16,6 +20,10 @@ pub struct BenchCmd {
     /// Run seed.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Only time `N` forward + backward passes of one batch of 20 Container samples through the
+    /// ANN's paper trunk (min and median ms per batch), then exit.
+    #[arg(long, value_name = "N")]
+    pub trunk_batches: Option<usize>,
     #[command(flatten)]
     pub data: DataArgs,
     #[command(flatten)]
@@ -31,6 +39,9 @@ fn peak_rss_kib() -> Option<u64> {
 /// Run `bench`.
 pub fn run(a: &BenchCmd) -> Result<(), String> {
     let bench = a.data.load()?;
+    if let Some(n) = a.trunk_batches {
+        return trunk_batches(n, &bench);
+    }
     let cfg = a.train.method_config();
     let method: MethodId = a.method.parse().map_err(|e| format!("{e}"))?;
     let mut l = registry::build(method, &cfg, a.seed);
@@ -66,5 +77,40 @@ pub fn run(a: &BenchCmd) -> Result<(), String> {
     if let Some(k) = peak_rss_kib() {
         println!("peak memory (VmHWM) {:.1} MiB", k as f64 / 1024.0);
     }
+    Ok(())
+}
+
+/// Time forward + backward of batches of 20 samples of the first task through the paper's trunk.
+fn trunk_batches(n: usize, bench: &Benchmark) -> Result<(), String> {
+    let task = &bench.tasks[0];
+    if task.train.is_empty() {
+        return Err(format!("task {} has no training samples", task.name));
+    }
+    let shape = TrunkShape::PAPER;
+    let mut rng = <rand::rngs::Xoshiro256PlusPlus as rand::SeedableRng>::seed_from_u64(0);
+    let w = shape.init(&mut rng);
+    let mut grad = vec![0.0f32; shape.len()];
+    let mut cache = TrunkCache::default();
+    let d_last = vec![1e-3f32; 20 * shape.n_hid];
+    let mut times = Vec::new();
+    for k in 0..n.max(1) {
+        let xs: Vec<_> = (0..20)
+            .map(|i| &task.train[(k * 20 + i) % task.train.len()].spikes)
+            .collect();
+        let t0 = Instant::now();
+        cache.forward(&shape, &w, &xs, 150);
+        cache.backward(&shape, &w, &d_last, &mut grad);
+        times.push(t0.elapsed().as_secs_f64() * 1e3);
+    }
+    times.sort_by(|a, b| a.total_cmp(b));
+    let density: f64 =
+        task.train.iter().map(|s| s.spikes.density()).sum::<f64>() / task.train.len() as f64;
+    println!(
+        "trunk forward+backward, batch 20 x 150 steps, input density {:.3}: min {:.1} ms, median {:.1} ms over {} batches",
+        density,
+        times[0],
+        times[times.len() / 2],
+        times.len()
+    );
     Ok(())
 }

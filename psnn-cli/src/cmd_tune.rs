@@ -1,32 +1,58 @@
-//! `psnn-cli tune`: grid search of PSNN hyper-parameters on a validation carve-out of the training data
-//! (the test split is never touched).
+//! `psnn-cli tune`: grid search of any method's hyper-parameters on a validation carve-out of the
+//! training data (the test split is never touched). Each grid key reaches the methods whose family
+//! reads it (the protocol's keys reach every method), so one grid can tune PSNN and ANN methods side
+//! by side; each configuration runs the task-incremental protocol over the seeds and is scored by
+//! ACC (mean final accuracy) and BWT (Eq. 9).
 
 use std::path::PathBuf;
+use std::time::Instant;
 
 use clap::Args;
+use psnn_cl::method::{Family, MethodId, Strategy};
 use psnn_train::registry::MethodConfig;
+use psnn_train::report::figure::{plot_acc, MethodAcc};
+use psnn_train::report::MethodResult;
 use psnn_train::runner::{self, ExperimentConfig};
 use serde_json::json;
 
-use crate::cmd_common::{methods, parse_seeds, DataArgs, TrainArgs};
+use crate::cmd_common::{methods, parse_seeds, progress_message, DataArgs, TrainArgs};
 
 /// Arguments of `tune`.
 #[derive(Args, Debug)]
 pub struct TuneCmd {
-    /// Comma-separated methods to tune.
+    /// Comma-separated methods to tune (any of `eval`'s).
     #[arg(long, default_value = "psnn-vcl")]
     pub methods: String,
-    /// Grid: `key=v1,v2;key2=v3,...` over tau, v_th, lambda, base_sigma, init_logvar, prior_var,
-    /// kl_scale, curvature, logvar_lr_scale, lr, init_gain, eval_passes, epochs.
-    #[arg(long, default_value = "")]
-    pub grid: String,
-    /// Seeds per configuration.
+    /// Grid `key=v1,v2;key2=v3,...` (every combination runs). Protocol keys reach every method:
+    /// epochs, batch_size, lr. PSNN keys reach the psnn-* methods: tau, v_th, lambda, base_sigma,
+    /// init_logvar, prior_var, kl_scale, curvature, logvar_lr_scale, logvar_tensorwise, init_gain,
+    /// eval_passes. ANN keys reach the ann-* methods: t_steps, forget_bias, fc_relu, ewc_lambda,
+    /// ewc_fisher_samples, si_c, si_xi, si_path_total, lwf_alpha, lwf_temperature,
+    /// vcl_train_samples, vcl_test_samples, vcl_logvar_init, vcl_prior_var. Default: each ANN
+    /// CL method's strength (ewc_lambda, si_c, lwf_alpha, vcl_logvar_init) over four values, the
+    /// defaults alone for the other methods.
+    #[arg(long, allow_hyphen_values = true)]
+    pub grid: Option<String>,
+    /// A setting for every run, `KEY=VALUE`, reaching the methods that read it as in --grid
+    /// (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
+    pub set: Vec<String>,
+    /// Seeds per configuration: `1,2,3` or `0..4`.
     #[arg(long, default_value = "1")]
     pub seeds: String,
     /// Fraction of each class's training samples held out for validation.
     #[arg(long, default_value_t = 0.2)]
     pub val_frac: f64,
-    /// Write all results as JSON here.
+    /// Seed of the validation carve-out.
+    #[arg(long, default_value_t = 1)]
+    pub val_seed: u64,
+    /// Print the mean training loss of every epoch.
+    #[arg(long)]
+    pub verbose: bool,
+    /// Also draw the validation ACC of every configuration (per-seed spread) as a Fig. 3-style PNG.
+    #[arg(long)]
+    pub figure: Option<PathBuf>,
+    /// Write all results as JSON here (atomically).
     #[arg(long)]
     pub json: Option<PathBuf>,
     #[command(flatten)]
@@ -35,118 +61,297 @@ pub struct TuneCmd {
     pub train: TrainArgs,
 }
 
-fn set(c: &mut MethodConfig, key: &str, v: f32) -> Result<(), String> {
-    match key {
-        "lr" => c.lr = v,
-        "epochs" => c.epochs = v as usize,
-        _ => c
-            .psnn
-            .set(key, v)
-            .map_err(|_| format!("unknown grid key `{key}`"))?,
-    }
-    Ok(())
-}
+/// One axis of the grid: a setting and its values (as written).
+type Axis = (String, Vec<String>);
+/// One point of the grid: a value per setting.
+type Point = Vec<(String, String)>;
 
-fn parse_grid(s: &str) -> Result<Vec<(String, Vec<f32>)>, String> {
+fn parse_grid(s: &str) -> Result<Vec<Axis>, String> {
     s.split(';')
         .filter(|p| !p.trim().is_empty())
         .map(|p| {
             let (k, vs) = p
                 .split_once('=')
                 .ok_or(format!("grid entry `{p}` needs key=values"))?;
-            let vals = vs
-                .split(',')
-                .map(|v| {
-                    v.trim()
-                        .parse::<f32>()
-                        .map_err(|_| format!("bad value `{v}` for {k}"))
-                })
-                .collect::<Result<Vec<_>, _>>()?;
+            let vals: Vec<String> = vs.split(',').map(|v| v.trim().to_string()).collect();
+            if vals.iter().any(String::is_empty) {
+                return Err(format!("grid entry `{p}` has an empty value"));
+            }
             Ok((k.trim().to_string(), vals))
         })
         .collect()
 }
 
-/// Run `tune`.
-pub fn run(a: &TuneCmd) -> Result<(), String> {
-    let bench = a.data.load()?.split_validation(a.val_frac, 1);
-    let grid = parse_grid(&a.grid)?;
-    let mut points: Vec<Vec<(String, f32)>> = vec![vec![]];
-    for (k, vals) in &grid {
+/// The grid a method gets without `--grid`: an ANN CL method's strength, else nothing to vary.
+fn default_grid(m: MethodId) -> &'static str {
+    match (m.family(), m.strategy()) {
+        (Family::Ann, Strategy::Ewc) => "ewc_lambda=1e2,1e3,1e4,1e5",
+        (Family::Ann, Strategy::Si) => "si_c=0.1,1,10,100",
+        (Family::Ann, Strategy::Lwf) => "lwf_alpha=0.3,1,3,10",
+        (Family::Ann, Strategy::Vcl) => "vcl_logvar_init=-6,-8,-10,-12",
+        _ => "",
+    }
+}
+
+/// Every combination of the axes' values.
+fn points(axes: &[Axis]) -> Vec<Point> {
+    let mut points: Vec<Point> = vec![vec![]];
+    for (k, vals) in axes {
         points = points
             .into_iter()
             .flat_map(|p| {
-                vals.iter().map(move |&v| {
+                vals.iter().map(move |v| {
                     let mut q = p.clone();
-                    q.push((k.clone(), v));
+                    q.push((k.clone(), v.clone()));
                     q
                 })
             })
             .collect();
     }
+    points
+}
+
+/// The methods that share one grid point (one runner call).
+struct Group {
+    point: Point,
+    methods: Vec<MethodId>,
+}
+
+/// Each method's grid (the `--grid` axes its family reads, or its default grid), grouped by point.
+fn groups(methods: &[MethodId], grid: Option<&str>) -> Result<Vec<Group>, String> {
+    let explicit = grid.map(parse_grid).transpose()?;
+    if let Some(axes) = &explicit {
+        for (k, _) in axes {
+            if !methods.iter().any(|&m| MethodConfig::reads(m, k)) {
+                return Err(format!("no method in --methods reads the grid key `{k}`"));
+            }
+        }
+    }
+    let mut groups: Vec<Group> = Vec::new();
+    for &m in methods {
+        let axes: Vec<Axis> = match &explicit {
+            Some(axes) => axes
+                .iter()
+                .filter(|(k, _)| MethodConfig::reads(m, k))
+                .cloned()
+                .collect(),
+            None => parse_grid(default_grid(m))?,
+        };
+        for point in points(&axes) {
+            match groups.iter_mut().find(|g| g.point == point) {
+                Some(g) => g.methods.push(m),
+                None => groups.push(Group {
+                    point,
+                    methods: vec![m],
+                }),
+            }
+        }
+    }
+    Ok(groups)
+}
+
+/// Apply `key=value` for every method of `methods` that reads it.
+fn apply(
+    cfg: &mut MethodConfig,
+    methods: &[MethodId],
+    key: &str,
+    value: &str,
+) -> Result<(), String> {
+    for &m in methods {
+        if MethodConfig::reads(m, key) {
+            cfg.set(m.family(), key, value).map_err(|e| e.to_string())?;
+        }
+    }
+    Ok(())
+}
+
+/// Mean over the seeds of `f(run's R)` per task (`None` entries are skipped).
+fn per_task_mean(
+    m: &MethodResult,
+    f: impl Fn(&psnn_cl::metrics::AccuracyMatrix, usize) -> Option<f64>,
+) -> String {
+    let n = m.runs.first().map_or(0, |r| r.r.n_tasks());
+    (0..n)
+        .map(|j| {
+            let v: Vec<f64> = m.runs.iter().filter_map(|r| f(&r.r, j)).collect();
+            if v.is_empty() {
+                "-".to_string()
+            } else {
+                format!("{:.0}", 100.0 * v.iter().sum::<f64>() / v.len() as f64)
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("/")
+}
+
+/// Run `tune`.
+pub fn run(a: &TuneCmd) -> Result<(), String> {
+    if !(a.val_frac > 0.0 && a.val_frac < 1.0) {
+        return Err(format!("--val-frac must be in (0, 1), got {}", a.val_frac));
+    }
+    let methods = methods(&a.methods)?;
+    let seeds = parse_seeds(&a.seeds)?;
+    let sets: Vec<(String, String)> = a
+        .set
+        .iter()
+        .map(|kv| {
+            kv.split_once('=')
+                .map(|(k, v)| (k.trim().to_string(), v.trim().to_string()))
+                .ok_or_else(|| format!("--set expects KEY=VALUE, got `{kv}`"))
+        })
+        .collect::<Result<_, _>>()?;
+    for (k, _) in &sets {
+        if !methods.iter().any(|&m| MethodConfig::reads(m, k)) {
+            return Err(format!("no method in --methods reads the --set key `{k}`"));
+        }
+    }
+    let groups = groups(&methods, a.grid.as_deref())?;
+    let bench = a.data.load()?.split_validation(a.val_frac, a.val_seed);
     eprintln!("data: {}", bench.source);
-    eprintln!(
-        "{} configurations × methods {} × seeds {}",
-        points.len(),
-        a.methods,
-        a.seeds
-    );
+    for t in &bench.tasks {
+        eprintln!(
+            "  {}: {} train / {} validation",
+            t.name,
+            t.train.len(),
+            t.test.len()
+        );
+    }
+    let runs: usize = groups.iter().map(|g| g.methods.len()).sum();
+    eprintln!("{runs} method configuration(s) × seeds {}", a.seeds);
     let mut results = Vec::new();
-    for point in &points {
+    let mut bars = Vec::new();
+    for g in &groups {
         let mut mc = a.train.method_config();
-        for (k, v) in point {
-            set(&mut mc, k, *v)?;
+        for (k, v) in sets.iter().chain(&g.point) {
+            apply(&mut mc, &g.methods, k, v)?;
         }
         let cfg = ExperimentConfig {
-            methods: methods(&a.methods)?,
-            seeds: parse_seeds(&a.seeds)?,
+            methods: g.methods.clone(),
+            seeds: seeds.clone(),
             method: mc,
             device: false,
             cache: None,
             parallel: true,
         };
-        let t = std::time::Instant::now();
-        let report = runner::run(&bench, &cfg, &|_, _, _| {}).map_err(|e| e.to_string())?;
-        let label: Vec<String> = point.iter().map(|(k, v)| format!("{k}={v}")).collect();
+        let t = Instant::now();
+        let report = runner::run(&bench, &cfg, &|m, s, p| {
+            if a.verbose {
+                eprintln!("  {}", progress_message(m, s, p));
+            }
+        })
+        .map_err(|e| e.to_string())?;
+        let wall = t.elapsed().as_secs_f64();
+        let label: Vec<String> = g.point.iter().map(|(k, v)| format!("{k}={v}")).collect();
+        let doc = report.to_json();
         for m in &report.methods {
-            let acc = m.acc().map(|s| s.mean);
+            let acc = m.acc();
             let bwt = m.bwt().map(|s| s.mean);
-            let diag: Vec<String> = m.runs[0]
-                .r
-                .rows
+            let train: f64 = m
+                .runs
                 .iter()
-                .filter_map(|r| r.as_ref())
-                .map(|r| format!("{:.2}", r.iter().sum::<f64>() / r.len() as f64))
-                .collect();
-            let last = m.runs[0]
-                .r
-                .final_row()
-                .map(|r| r.to_vec())
-                .unwrap_or_default();
+                .map(|r| r.train_secs.iter().sum::<f64>())
+                .sum::<f64>()
+                / m.runs.len().max(1) as f64;
+            let epochs = if m.method.is_joint() {
+                cfg.method.epochs
+            } else {
+                cfg.method.epochs * bench.tasks.len()
+            };
             println!(
-                "{:<10} {:<50} val ACC {:6.2} %  BWT {:+.3}  final row {:?}  ({:.0}s)",
+                "{:<10} {:<40} val ACC {:6.2} ± {:5.2} %  BWT {:+.3}  final {:<12} just-learnt {:<12} train {:.1} s ({:.2} s/epoch; {:.0} s wall)",
                 m.method.name(),
                 label.join(" "),
-                100.0 * acc.unwrap_or(f64::NAN),
+                100.0 * acc.map_or(f64::NAN, |s| s.mean),
+                100.0 * acc.map_or(f64::NAN, |s| if s.sem.is_finite() { s.sem } else { 0.0 }),
                 bwt.unwrap_or(f64::NAN),
-                last.iter()
-                    .map(|x| (x * 1000.0).round() / 1000.0)
-                    .collect::<Vec<_>>(),
-                t.elapsed().as_secs_f64()
+                per_task_mean(m, |r, j| r.final_row().map(|row| row[j])),
+                per_task_mean(m, |r, j| r.r(j, j)),
+                train,
+                train / epochs.max(1) as f64,
+                wall
             );
-            let _ = diag;
-            results.push(
-                json!({"method": m.method.name(), "config": label, "acc": acc, "bwt": bwt,
-                "runs": report.to_json()["methods"][m.method.name()]["runs"].clone()}),
-            );
+            bars.push(MethodAcc {
+                method: if label.is_empty() {
+                    m.method.name().to_string()
+                } else {
+                    format!("{} {}", m.method, label.join(" "))
+                },
+                acc: m.runs.iter().filter_map(|r| r.r.acc()).collect(),
+            });
+            results.push(json!({
+                "method": m.method.name(), "config": label, "acc": acc.map(|s| s.mean),
+                "bwt": bwt, "runs": doc["methods"][m.method.name()]["runs"].clone(),
+            }));
         }
     }
-    if let Some(path) = &a.json {
-        let text = serde_json::to_string_pretty(
-            &json!({"data": bench.source.to_string(), "results": results}),
+    if let Some(path) = &a.figure {
+        let bars: Vec<MethodAcc> = bars.into_iter().filter(|b| !b.acc.is_empty()).collect();
+        plot_acc(
+            path,
+            &format!(
+                "Validation ACC ({} seed(s), {} epochs/task)",
+                seeds.len(),
+                a.train.method_config().epochs
+            ),
+            &bars,
+            (160 * bars.len().max(4) as u32, 480),
         )
         .map_err(|e| e.to_string())?;
+        eprintln!("wrote {}", path.display());
+    }
+    if let Some(path) = &a.json {
+        let doc = json!({
+            "data": bench.source.to_string(), "val_frac": a.val_frac, "val_seed": a.val_seed,
+            "seeds": seeds, "results": results,
+        });
+        let text = serde_json::to_string_pretty(&doc).map_err(|e| e.to_string())?;
         psnn_spiking::export::write_atomic(path, text.as_bytes()).map_err(|e| e.to_string())?;
+        eprintln!("wrote {}", path.display());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_method_gets_the_grid_keys_it_reads() {
+        let ms = [MethodId::PSNN_VCL, MethodId::ANN_EWC, MethodId::ANN_SI];
+        let g = groups(&ms, Some("kl_scale=0.1,0.3;ewc_lambda=10;epochs=5")).unwrap();
+        let got: Vec<(Vec<String>, Vec<&str>)> = g
+            .iter()
+            .map(|g| {
+                (
+                    g.point.iter().map(|(k, v)| format!("{k}={v}")).collect(),
+                    g.methods.iter().map(|m| m.name()).collect(),
+                )
+            })
+            .collect();
+        let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
+        assert_eq!(
+            got,
+            [
+                (s(&["kl_scale=0.1", "epochs=5"]), vec!["psnn-vcl"]),
+                (s(&["kl_scale=0.3", "epochs=5"]), vec!["psnn-vcl"]),
+                (s(&["ewc_lambda=10", "epochs=5"]), vec!["ann-ewc"]),
+                (s(&["epochs=5"]), vec!["ann-si"]),
+            ]
+        );
+        assert!(groups(&ms, Some("vcl_logvar_init=-6")).is_err());
+        assert!(groups(&ms, Some("kl_scale")).is_err());
+    }
+
+    #[test]
+    fn without_a_grid_ann_cl_methods_get_their_strength_grid() {
+        let g = groups(
+            &[MethodId::ANN_LWF, MethodId::PSNN_VCL, MethodId::ANN_JT],
+            None,
+        )
+        .unwrap();
+        assert_eq!(g.len(), 5);
+        assert_eq!(g[0].point, [("lwf_alpha".to_string(), "0.3".to_string())]);
+        assert!(g[4].point.is_empty());
+        assert_eq!(g[4].methods, [MethodId::PSNN_VCL, MethodId::ANN_JT]);
+    }
 }

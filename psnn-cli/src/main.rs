@@ -8,7 +8,6 @@ mod cmd_eval;
 mod cmd_firmware;
 mod cmd_train;
 mod cmd_tune;
-mod cmd_tune_ann;
 
 #[derive(Parser)]
 #[command(
@@ -31,16 +30,15 @@ enum Command {
     Eval(cmd_eval::EvalCmd),
     /// Write the firmware's embedded model, test windows and expected output (firmware/assets).
     ExportFirmware(cmd_firmware::ExportFirmwareCmd),
-    /// Grid-search PSNN hyper-parameters on a validation carve-out of the training data.
+    /// Grid-search any method's hyper-parameters (PSNN and ANN) on a validation carve-out of the
+    /// training data.
     Tune(cmd_tune::TuneCmd),
-    /// Time the training of one method (s/epoch per task, total, peak memory).
+    /// Time the training of one method (s/epoch per task, total, peak memory) or of the ANN trunk.
     Bench(cmd_bench::BenchCmd),
     /// Write the synthetic NeuTouch-like benchmark in the published layout (npy + split files).
     GenData(cmd_data::GenDataArgs),
     /// Print activity statistics of a benchmark (default: the built-in synthetic one).
     DataStats(cmd_data::DataStatsArgs),
-    /// Grid-search the ANN baselines' penalty strengths on a validation split of the training data.
-    TuneAnn(cmd_tune_ann::TuneAnnArgs),
 }
 
 fn main() {
@@ -54,7 +52,6 @@ fn main() {
         Command::Bench(a) => exit_on_error(cmd_bench::run(&a)),
         Command::GenData(a) => exit_on_error(cmd_data::gen_data(&a)),
         Command::DataStats(a) => exit_on_error(cmd_data::data_stats(&a)),
-        Command::TuneAnn(a) => exit_on_error(cmd_tune_ann::run(&a)),
     }
 }
 

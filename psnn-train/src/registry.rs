@@ -61,28 +61,109 @@ impl MethodConfig {
     }
 
     /// Everything a run of `method` reads, as JSON (for the run cache): its family's configuration
-    /// with the protocol applied; for an ANN method without the other strategies' knobs
-    /// ([`AnnConfig::own_knobs`]).
+    /// with the protocol applied, without the settings the method does not read (an ANN method
+    /// does not read the other strategies' knobs, [`AnnConfig::own_knobs`]).
     pub fn fingerprint(&self, method: MethodId) -> Value {
-        match method.family() {
+        let mut v = match method.family() {
             Family::Psnn => json_of(&self.psnn_config()),
-            Family::Ann => {
-                let mut v = json_of(&self.ann_config());
-                if let Value::Object(fields) = &mut v {
-                    for other in Strategy::ALL
-                        .into_iter()
-                        .filter(|&s| s != method.strategy())
-                    {
-                        for knob in AnnConfig::own_knobs(other) {
-                            fields.remove(*knob);
-                        }
-                    }
+            Family::Ann => json_of(&self.ann_config()),
+        };
+        if let Value::Object(fields) = &mut v {
+            fields.retain(|k, _| Self::reads(method, k));
+        }
+        v
+    }
+}
+
+impl MethodConfig {
+    /// The protocol's settings, which every method reads (`batch` is the ANN's name for
+    /// `batch_size`).
+    pub const PROTOCOL: [&'static str; 4] = ["epochs", "batch_size", "batch", "lr"];
+
+    /// Whether `method` reads the setting `key`: a protocol setting, or one of its family's knobs
+    /// ([`PsnnConfig::KNOBS`], [`AnnConfig::KNOBS`]) that is not another strategy's own
+    /// ([`AnnConfig::own_knobs`]).
+    pub fn reads(method: MethodId, key: &str) -> bool {
+        let foreign = || {
+            method.family() == Family::Ann
+                && Strategy::ALL
+                    .into_iter()
+                    .filter(|&s| s != method.strategy())
+                    .any(|s| AnnConfig::own_knobs(s).contains(&key))
+        };
+        Self::PROTOCOL.contains(&key) || (Self::knobs(method.family()).contains(&key) && !foreign())
+    }
+
+    fn knobs(family: Family) -> &'static [&'static str] {
+        match family {
+            Family::Psnn => &PsnnConfig::KNOBS,
+            Family::Ann => &AnnConfig::KNOBS,
+        }
+    }
+
+    /// Set `key` to `value` as `family`'s methods read it: a protocol setting for every method,
+    /// else the family's own knob (through [`PsnnConfig::set`] or [`AnnConfig::set`]).
+    pub fn set(&mut self, family: Family, key: &str, value: &str) -> Result<(), SettingError> {
+        let bad = || SettingError::BadValue {
+            key: key.to_string(),
+            value: value.to_string(),
+        };
+        if !Self::PROTOCOL.contains(&key) && !Self::knobs(family).contains(&key) {
+            return Err(SettingError::Unknown {
+                key: key.to_string(),
+                family,
+            });
+        }
+        match key {
+            "epochs" => self.epochs = value.parse().map_err(|_| bad())?,
+            "batch_size" | "batch" => self.batch_size = value.parse().map_err(|_| bad())?,
+            "lr" => self.lr = value.parse().map_err(|_| bad())?,
+            _ => match family {
+                Family::Psnn => {
+                    let v: f32 = value.parse().map_err(|_| bad())?;
+                    self.psnn.set(key, v).map_err(|_| bad())?;
                 }
-                v
-            }
+                Family::Ann => self.ann.set(key, value).map_err(|_| bad())?,
+            },
+        }
+        Ok(())
+    }
+}
+
+/// A setting [`MethodConfig::set`] could not apply.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum SettingError {
+    /// The family's methods read no setting of this name.
+    Unknown {
+        /// The setting.
+        key: String,
+        /// The family asked.
+        family: Family,
+    },
+    /// The value does not parse for the setting.
+    BadValue {
+        /// The setting.
+        key: String,
+        /// The value given.
+        value: String,
+    },
+}
+
+impl std::fmt::Display for SettingError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SettingError::Unknown { key, family } => write!(
+                f,
+                "no {family:?} method reads a setting `{key}` (known: {}, {})",
+                MethodConfig::PROTOCOL.join(", "),
+                MethodConfig::knobs(*family).join(", ")
+            ),
+            SettingError::BadValue { key, value } => write!(f, "bad value `{value}` for `{key}`"),
         }
     }
 }
+
+impl std::error::Error for SettingError {}
 
 /// `value` as JSON, through its text form so that f32 settings read as written (`0.001`, not their
 /// f64 widening `0.0010000000474974513`).
@@ -151,6 +232,40 @@ mod tests {
             assert_eq!(l.is_joint(), m.is_joint());
             assert_eq!(matches!(l, Learner::Psnn(_)), m.family() == Family::Psnn);
         }
+    }
+
+    #[test]
+    fn settings_reach_the_family_that_reads_them() {
+        let mut c = MethodConfig::default();
+        c.set(Family::Psnn, "kl_scale", "0.3").unwrap();
+        c.set(Family::Ann, "ewc_lambda", "-5").unwrap();
+        c.set(Family::Ann, "fc_relu", "false").unwrap();
+        c.set(Family::Psnn, "lr", "3e-3").unwrap();
+        c.set(Family::Ann, "batch", "10").unwrap();
+        assert_eq!(
+            (c.psnn.kl_scale, c.ann.ewc_lambda, c.ann.fc_relu),
+            (0.3, -5.0, false)
+        );
+        assert_eq!((c.lr, c.batch_size), (3e-3, 10));
+        assert_eq!(
+            c.ann_config().lr,
+            3e-3,
+            "the protocol reaches both families"
+        );
+        assert!(MethodConfig::reads(MethodId::ANN_EWC, "epochs"));
+        assert!(MethodConfig::reads(MethodId::ANN_EWC, "ewc_lambda"));
+        assert!(!MethodConfig::reads(MethodId::ANN_SI, "ewc_lambda"));
+        assert!(!MethodConfig::reads(MethodId::ANN_EWC, "kl_scale"));
+        assert!(MethodConfig::reads(MethodId::PSNN_NAIVE, "kl_scale"));
+        let e = c.set(Family::Ann, "kl_scale", "1").unwrap_err();
+        assert!(e.to_string().contains("ewc_lambda"), "{e}");
+        assert_eq!(
+            c.set(Family::Psnn, "tau", "slow"),
+            Err(SettingError::BadValue {
+                key: "tau".into(),
+                value: "slow".into()
+            })
+        );
     }
 
     #[test]

@@ -3,7 +3,7 @@
 use psnn_cl::method::Strategy;
 
 /// Training and strategy hyper-parameters. Defaults: the paper's protocol (batch 20, Adam 1e-3,
-/// 50 epochs, 150 steps) and penalty strengths chosen with `psnn-cli tune-ann` on a validation split
+/// 50 epochs, 150 steps) and penalty strengths chosen with `psnn-cli tune` on a validation split
 /// (see `psnn-train/ann/README.md`).
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct AnnConfig {
@@ -16,7 +16,7 @@ pub struct AnnConfig {
     /// Timesteps of each recording used (the paper: first 150).
     pub t_steps: usize,
     /// Constant added to the LSTM forget-gate biases at initialisation (0 = PyTorch's init;
-    /// default 1, the usual LSTM practice: it learnt the 150-step tasks faster in `tune-ann`).
+    /// default 1, the usual LSTM practice: it learnt the 150-step tasks faster in `psnn-cli tune`).
     pub forget_bias: f32,
     /// ReLU after the FC layer (`false`: the FC layer is linear).
     pub fc_relu: bool,
@@ -70,8 +70,29 @@ impl Default for AnnConfig {
 }
 
 impl AnnConfig {
+    /// The settings [`AnnConfig::set`] takes, by name (the field names).
+    pub const KNOBS: [&'static str; 17] = [
+        "epochs",
+        "batch",
+        "lr",
+        "t_steps",
+        "forget_bias",
+        "fc_relu",
+        "ewc_lambda",
+        "ewc_fisher_samples",
+        "si_c",
+        "si_xi",
+        "si_path_total",
+        "lwf_alpha",
+        "lwf_temperature",
+        "vcl_train_samples",
+        "vcl_test_samples",
+        "vcl_logvar_init",
+        "vcl_prior_var",
+    ];
+
     /// Set one field from its name and a textual value (`lr=3e-3`, `fc_relu=false`): the
-    /// command line's `--set`.
+    /// command line's `--set` and the tuning grid's ANN keys.
     pub fn set(&mut self, key: &str, value: &str) -> Result<(), String> {
         fn num<T: std::str::FromStr>(k: &str, v: &str) -> Result<T, String> {
             v.parse::<T>()
@@ -152,5 +173,27 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn every_knob_is_a_field_and_settable() {
+        let json = serde_json::to_value(AnnConfig::default()).unwrap();
+        let mut fields: Vec<&str> = json.as_object().unwrap().keys().map(|k| &k[..]).collect();
+        let mut knobs = AnnConfig::KNOBS.to_vec();
+        fields.sort_unstable();
+        knobs.sort_unstable();
+        assert_eq!(fields, knobs);
+        for key in AnnConfig::KNOBS {
+            let mut c = AnnConfig::default();
+            let value = match key {
+                "fc_relu" => "false",
+                "si_path_total" => "true",
+                _ => "7",
+            };
+            c.set(key, value).unwrap();
+            assert_ne!(c, AnnConfig::default(), "{key}");
+        }
+        let mut c = AnnConfig::default();
+        assert!(c.set("tau", "1").is_err() && c.set("lr", "fast").is_err());
     }
 }

@@ -47,7 +47,7 @@ impl SynapticIntelligence {
     ///
     /// The clamp matters: with Adam's noisy steps ω can come out negative for some weights, and a
     /// negative Ω turns the quadratic surrogate into an unbounded reward for moving away from θ*
-    /// (unclamped, c = 1 wiped out Object when Slip was learnt in `tune-ann`).
+    /// (unclamped, c = 1 wiped out Object when Slip was learnt in `psnn-cli tune`).
     pub fn end_task(&mut self, theta: &[f32], xi: f32) {
         for (((o, &w), &t), &s) in self
             .omega

@@ -67,8 +67,8 @@
 //! | **new cues, jitter × 0.7 = difficulty 1, seed 0** | 88.3 % | 91.0 % | 100 % | 93.1 % |
 //! | same, generator seed 1 | 90.0 % | 87.5 % | 87.5 % | 88.3 % |
 //!
-//! The FC+LSTM ANN-JT (`psnn-cli tune-ann --methods ann-jt --epochs 50`, seed 0) reached 94.0 %
-//! (96 / 86 / 100 %) with the intermediate cue; the full comparison is in the README.
+//! The FC+LSTM ANN-JT (`psnn-cli tune --methods ann-jt --epochs 50 --seeds 0 --val-seed 0`) reached
+//! 94.0 % (96 / 86 / 100 %) with the intermediate cue; the full comparison is in the README.
 //!
 //! Linear probes (multinomial logistic regression, the `calibrate` example; trained on 80 % of each
 //! training split, accuracy on the other 20 %, test splits untouched):
