@@ -10,8 +10,9 @@ use std::time::Instant;
 use psnn_cl::learner::Progress;
 use psnn_cl::method::MethodId;
 use psnn_cl::metrics::AccuracyMatrix;
+use psnn_cl::protocol::accuracy_of as accuracy;
 use psnn_core::model::{Model, Numeric};
-use psnn_data::{Benchmark, Sample, TaskData};
+use psnn_data::{Benchmark, TaskData};
 use psnn_kernels::ThreadBudget;
 use psnn_spiking::eval_seed;
 use rayon::prelude::*;
@@ -55,18 +56,6 @@ impl std::fmt::Display for ExperimentError {
 }
 
 impl std::error::Error for ExperimentError {}
-
-fn accuracy(pred: &[u16], samples: &[Sample]) -> f64 {
-    if samples.is_empty() {
-        return f64::NAN;
-    }
-    let ok = pred
-        .iter()
-        .zip(samples)
-        .filter(|(p, s)| **p == s.label)
-        .count();
-    ok as f64 / samples.len() as f64
-}
 
 /// Accuracies on every task's test set: trainer-or-f32-device, fixed-point device, and the sizes of
 /// the two model files.

@@ -60,10 +60,10 @@ pub trait ContinualLearner: Send {
 }
 
 /// Index of the largest value, ties to the lowest index (0 for an empty slice).
-pub fn argmax(p: &[f32]) -> u16 {
+pub fn argmax<T: PartialOrd>(p: &[T]) -> u16 {
     let mut best = 0;
-    for (i, &x) in p.iter().enumerate() {
-        if x > p[best] {
+    for (i, x) in p.iter().enumerate() {
+        if *x > p[best] {
             best = i;
         }
     }
@@ -79,6 +79,7 @@ mod tests {
         assert_eq!(argmax(&[0.2, 0.4, 0.4]), 1);
         assert_eq!(argmax(&[0.5, 0.5]), 0);
         assert_eq!(argmax(&[0.1, 0.2, 0.7]), 2);
-        assert_eq!(argmax(&[]), 0);
+        assert_eq!(argmax::<f32>(&[]), 0);
+        assert_eq!(argmax(&[3u32, 5, 5, 1]), 1);
     }
 }

@@ -121,7 +121,14 @@ pub fn accuracy(learner: &dyn ContinualLearner, task_id: usize, samples: &[Sampl
     if samples.is_empty() {
         return f64::NAN;
     }
-    let pred = learner.predict(task_id, samples);
+    accuracy_of(&learner.predict(task_id, samples), samples)
+}
+
+/// Fraction of `samples` whose label is `pred`'s (NaN if empty).
+pub fn accuracy_of(pred: &[u16], samples: &[Sample]) -> f64 {
+    if samples.is_empty() {
+        return f64::NAN;
+    }
     let correct = pred
         .iter()
         .zip(samples)

@@ -13,7 +13,7 @@
 mod probe;
 
 use probe::mlp::{MlpProbe, MlpProbeConfig};
-use probe::{calibrate, features, ProbeConfig, ProbeFeatures};
+use probe::{calibrate, features, ProbeConfig};
 use psnn_cl::metrics::AccuracyMatrix;
 use psnn_cl::protocol::run_sequence;
 use psnn_data::neutouch::{load_benchmark, NeuTouchConfig};
@@ -75,18 +75,7 @@ fn run() -> Result<(), String> {
         None => generate(&args.synthetic),
     };
     let counts = calibrate(&bench, 0.2, 1, &ProbeConfig::default());
-    let aligned = calibrate(
-        &bench,
-        0.2,
-        1,
-        &ProbeConfig {
-            features: ProbeFeatures::OnsetAligned {
-                bands: 20,
-                width: 3,
-            },
-            ..ProbeConfig::default()
-        },
-    );
+    let aligned = calibrate(&bench, 0.2, 1, &ProbeConfig::onset_aligned());
     let mlp = args.mlp.then(|| mlp_runs(&bench));
     if args.json {
         let v = serde_json::json!({

@@ -3,7 +3,7 @@
 
 mod probe;
 
-use probe::{calibrate, ProbeConfig, ProbeFeatures};
+use probe::{calibrate, ProbeConfig};
 use psnn_data::synthetic::{generate, SyntheticConfig};
 
 /// The calibration the crate docs report (seed 0, difficulty 1, validation = 20 % of each
@@ -13,18 +13,7 @@ use psnn_data::synthetic::{generate, SyntheticConfig};
 fn calibration_probe_stays_in_its_band() {
     let b = generate(&SyntheticConfig::default());
     let counts = calibrate(&b, 0.2, 1, &ProbeConfig::default());
-    let aligned = calibrate(
-        &b,
-        0.2,
-        1,
-        &ProbeConfig {
-            features: ProbeFeatures::OnsetAligned {
-                bands: 20,
-                width: 3,
-            },
-            ..ProbeConfig::default()
-        },
-    );
+    let aligned = calibrate(&b, 0.2, 1, &ProbeConfig::onset_aligned());
     let bands = [(0.78, 0.95), (0.80, 0.97), (0.65, 0.97)];
     for ((name, acc), (lo, hi)) in counts.iter().zip(bands) {
         assert!((lo..=hi).contains(acc), "{name}: count probe {acc}");

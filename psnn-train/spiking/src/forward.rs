@@ -253,11 +253,5 @@ pub fn counts<R: rand::Rng + Clone>(
 
 /// Argmax with ties to the lowest index.
 pub fn argmax(counts: &[u32]) -> u16 {
-    let mut best = 0;
-    for (c, &v) in counts.iter().enumerate() {
-        if v > counts[best] {
-            best = c;
-        }
-    }
-    best as u16
+    psnn_cl::learner::argmax(counts)
 }

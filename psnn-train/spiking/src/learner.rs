@@ -172,70 +172,29 @@ impl PsnnLearner {
         self.cfg.eval
     }
 
-    /// PSNN-NAIVE's step (and PSNN-JT's on a single task): plain likelihood training.
-    fn learn_point(
-        &mut self,
-        task_id: usize,
-        task: &TaskData,
-        progress: &mut dyn FnMut(&Progress),
-    ) {
-        ensure_head(
-            &mut self.net,
-            task_id,
-            task.n_classes,
-            &self.cfg,
-            self.seed,
-            false,
-        );
-        let it = items(task, task_id);
-        trainer::fit(
-            &mut self.net,
-            &it,
-            &[task_id],
-            &self.cfg,
-            None,
-            self.seed,
-            task_id,
-            progress,
-        );
-    }
-
-    /// PSNN-VCL's step: likelihood + KL to the prior, then this posterior becomes the next prior.
-    fn learn_vcl(&mut self, task_id: usize, task: &TaskData, progress: &mut dyn FnMut(&Progress)) {
-        ensure_head(
-            &mut self.net,
-            task_id,
-            task.n_classes,
-            &self.cfg,
-            self.seed,
-            true,
-        );
+    /// The VCL part of a task's training: the KL term of Eq. 8 against the trunk's prior and a fresh
+    /// N(0, prior_var) for head `task_id` (`None` for the point-estimate strategies).
+    fn kl_term(&self, task_id: usize, task: &TaskData) -> Option<KlTerm> {
+        let trunk = self.trunk_prior.clone()?;
         let head_prior = Gaussian::isotropic(self.net.heads[task_id].mu.len(), self.cfg.prior_var);
-        let kl = KlTerm {
-            trunk: self.trunk_prior.clone().expect("VCL keeps a trunk prior"),
+        Some(KlTerm {
+            trunk,
             heads: vec![(task_id, head_prior)],
             n_data: task.train.len().max(1),
-        };
-        let it = items(task, task_id);
-        trainer::fit(
-            &mut self.net,
-            &it,
-            &[task_id],
-            &self.cfg,
-            Some(&kl),
-            self.seed,
-            task_id,
-            progress,
-        );
+        })
+    }
+
+    /// After a VCL task: canonical variances, the optional curvature correction, and this
+    /// posterior as the next task's prior (Alg. 1 line 6).
+    fn finish_vcl_task(&mut self, task_id: usize, task: &TaskData, it: &[Item]) {
         for l in self.net.trunk.iter_mut().chain(self.net.heads.iter_mut()) {
             l.canonicalise();
         }
         if self.cfg.curvature > 0.0 {
             let fisher =
-                super::curvature::trunk_fisher(&self.net, &it, &self.cfg, self.seed, task_id);
+                super::curvature::trunk_fisher(&self.net, it, &self.cfg, self.seed, task_id);
             super::curvature::sharpen(&mut self.net, &fisher, self.cfg.curvature, task.train.len());
         }
-        // Alg. 1 line 6: this posterior is the next task's prior.
         self.trunk_prior = Some(self.net.trunk.iter().map(Gaussian::of_layer).collect());
     }
 }
@@ -244,12 +203,33 @@ impl ContinualLearner for PsnnLearner {
     fn name(&self) -> &'static str {
         self.strategy.method().name()
     }
+    /// PSNN-NAIVE: likelihood training. PSNN-VCL: likelihood + KL to the prior, then this
+    /// posterior becomes the next prior. (PSNN-JT is called per task only by runners that ignore
+    /// `is_joint`: a single task is its own union, trained as PSNN-NAIVE.)
     fn learn_task(&mut self, task_id: usize, task: &TaskData, progress: &mut dyn FnMut(&Progress)) {
-        match self.strategy {
-            PsnnStrategy::Vcl => self.learn_vcl(task_id, task, progress),
-            // PSNN-JT is called per task only by runners that ignore `is_joint`: a single task is
-            // its own union.
-            PsnnStrategy::Naive | PsnnStrategy::Joint => self.learn_point(task_id, task, progress),
+        let vcl = self.strategy == PsnnStrategy::Vcl;
+        ensure_head(
+            &mut self.net,
+            task_id,
+            task.n_classes,
+            &self.cfg,
+            self.seed,
+            vcl,
+        );
+        let kl = self.kl_term(task_id, task);
+        let it = items(task, task_id);
+        trainer::fit(
+            &mut self.net,
+            &it,
+            &[task_id],
+            &self.cfg,
+            kl.as_ref(),
+            self.seed,
+            task_id,
+            progress,
+        );
+        if vcl {
+            self.finish_vcl_task(task_id, task, &it);
         }
     }
     fn is_joint(&self) -> bool {

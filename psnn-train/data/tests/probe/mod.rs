@@ -53,6 +53,20 @@ impl Default for ProbeConfig {
     }
 }
 
+impl ProbeConfig {
+    /// The calibration's second probe: channel counts plus onset-aligned activity in 20 bands of 3
+    /// bins.
+    pub fn onset_aligned() -> Self {
+        Self {
+            features: ProbeFeatures::OnsetAligned {
+                bands: 20,
+                width: 3,
+            },
+            ..Self::default()
+        }
+    }
+}
+
 /// Feature vector of one sample: `ln(1 + count)`.
 pub fn features(s: &Sample, f: ProbeFeatures) -> Vec<f32> {
     let c = s.spikes.n_channels();
