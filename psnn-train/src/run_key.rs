@@ -118,6 +118,11 @@ mod tests {
         let kl = cfg(kl);
         assert_ne!(key(&base, MethodId::PSNN_VCL), key(&kl, MethodId::PSNN_VCL));
         assert_eq!(key(&base, MethodId::ANN_VCL), key(&kl, MethodId::ANN_VCL));
+        let mut lv = MethodConfig::default();
+        lv.ann.vcl_logvar_init = -6.0;
+        let lv = cfg(lv);
+        assert_ne!(key(&base, MethodId::ANN_VCL), key(&lv, MethodId::ANN_VCL));
+        assert_eq!(key(&base, MethodId::ANN_EWC), key(&lv, MethodId::ANN_EWC));
         // The protocol reaches every method.
         let e = cfg(MethodConfig {
             epochs: 3,
