@@ -1,8 +1,9 @@
-//! How many training runs share the thread pool right now, so a kernel can tell whether splitting its
-//! own work across threads would pay. When `eval` trains as many runs side by side as there are
-//! threads, a split only adds overhead (each half repacks its operands); when one run is alone
-//! (`bench`, `train`, the tail of an `eval`), it halves the serial part. Kernels that consult this must
-//! give bit-identical results either way — the decision changes speed, never the model.
+//! How many training runs of the runner share the thread pool right now, so a kernel can tell whether
+//! splitting its own work across threads would pay: the runner hands [`spare_threads`] to its
+//! learners as a `psnn_kernels::ThreadBudget::Shared`. When `eval` trains as many runs side by side
+//! as there are threads, a split only adds overhead (each half repacks its operands); when one run is
+//! alone (the tail of an `eval`), it halves the serial part. Kernels that consult this must give
+//! bit-identical results either way — the decision changes speed, never the model.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 

@@ -269,3 +269,52 @@ impl ContinualLearner for PsnnLearner {
         self.net.head_params()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::EvalMode;
+    use psnn_cl::learner::argmax;
+    use psnn_data::synthetic::{generate, SyntheticConfig};
+
+    #[test]
+    fn predict_is_the_argmax_of_the_vote_distribution() {
+        let bench = generate(&SyntheticConfig {
+            per_class: Some(2),
+            n_steps: 40,
+            ..SyntheticConfig::default()
+        });
+        let samples = &bench.tasks[0].test;
+        for mode in [
+            EvalMode::Deterministic,
+            EvalMode::Stochastic { passes: 1 },
+            EvalMode::Stochastic { passes: 4 },
+        ] {
+            let cfg = PsnnConfig {
+                eval: mode,
+                init_gain: 3.0,
+                ..PsnnConfig::default()
+            };
+            let mut l = PsnnLearner::new(PsnnStrategy::Vcl, cfg, 2);
+            assert_eq!(l.predict_proba(0, samples), vec![vec![1.0]; samples.len()]);
+            l.net.add_head(20, 3.0, Some(-11.0), 2);
+            let proba = l.predict_proba(0, samples);
+            let passes = match mode {
+                EvalMode::Deterministic => 1.0,
+                EvalMode::Stochastic { passes } => passes as f32,
+            };
+            for p in &proba {
+                assert_eq!(p.len(), 20);
+                assert!((p.iter().sum::<f32>() - 1.0).abs() < 1e-6, "{p:?}");
+                assert!(p.iter().all(|&x| (x * passes).fract() == 0.0), "{p:?}");
+            }
+            let labels: Vec<u16> = proba.iter().map(|p| argmax(p)).collect();
+            if passes > 1.0 {
+                let tied =
+                    |p: &Vec<f32>| p.iter().filter(|&&x| x == p[argmax(p) as usize]).count() > 1;
+                assert!(proba.iter().any(tied), "no tie exercised");
+            }
+            assert_eq!(labels, l.predict(0, samples), "{mode:?}");
+        }
+    }
+}
