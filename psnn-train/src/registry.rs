@@ -69,7 +69,7 @@ impl MethodConfig {
             Family::Ann => json_of(&self.ann_config()),
         };
         if let Value::Object(fields) = &mut v {
-            fields.retain(|k, _| Self::reads(method, k));
+            fields.retain(|k, _| !Self::foreign(method, k));
         }
         v
     }
@@ -81,17 +81,20 @@ impl MethodConfig {
     pub const PROTOCOL: [&'static str; 4] = ["epochs", "batch_size", "batch", "lr"];
 
     /// Whether `method` reads the setting `key`: a protocol setting, or one of its family's knobs
-    /// ([`PsnnConfig::KNOBS`], [`AnnConfig::KNOBS`]) that is not another strategy's own
-    /// ([`AnnConfig::own_knobs`]).
+    /// ([`PsnnConfig::KNOBS`], [`AnnConfig::KNOBS`]) that is not another strategy's own.
     pub fn reads(method: MethodId, key: &str) -> bool {
-        let foreign = || {
-            method.family() == Family::Ann
-                && Strategy::ALL
-                    .into_iter()
-                    .filter(|&s| s != method.strategy())
-                    .any(|s| AnnConfig::own_knobs(s).contains(&key))
-        };
-        Self::PROTOCOL.contains(&key) || (Self::knobs(method.family()).contains(&key) && !foreign())
+        Self::PROTOCOL.contains(&key)
+            || (Self::knobs(method.family()).contains(&key) && !Self::foreign(method, key))
+    }
+
+    /// Whether `key` is the own knob of another strategy of `method`'s family
+    /// ([`AnnConfig::own_knobs`]), which `method` never reads.
+    fn foreign(method: MethodId, key: &str) -> bool {
+        method.family() == Family::Ann
+            && Strategy::ALL
+                .into_iter()
+                .filter(|&s| s != method.strategy())
+                .any(|s| AnnConfig::own_knobs(s).contains(&key))
     }
 
     fn knobs(family: Family) -> &'static [&'static str] {

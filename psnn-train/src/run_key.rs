@@ -123,6 +123,20 @@ mod tests {
         let lv = cfg(lv);
         assert_ne!(key(&base, MethodId::ANN_VCL), key(&lv, MethodId::ANN_VCL));
         assert_eq!(key(&base, MethodId::ANN_EWC), key(&lv, MethodId::ANN_EWC));
+        // Every PSNN setting counts, knob or not.
+        for change in [
+            |c: &mut MethodConfig| c.psnn.eval = psnn_spiking::EvalMode::Deterministic,
+            |c: &mut MethodConfig| c.psnn.hidden = vec![64, 64],
+            |c: &mut MethodConfig| c.psnn.sigma_floor = 1e-2,
+            |c: &mut MethodConfig| c.psnn.adam.beta2 = 0.99,
+        ] {
+            let mut m = MethodConfig::default();
+            change(&mut m);
+            assert_ne!(
+                key(&base, MethodId::PSNN_VCL),
+                key(&cfg(m), MethodId::PSNN_VCL)
+            );
+        }
         // The protocol reaches every method.
         let e = cfg(MethodConfig {
             epochs: 3,
