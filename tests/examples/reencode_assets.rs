@@ -11,7 +11,7 @@
 use psnn_core::model::{encode, encoded_len, Model, Numeric};
 use psnn_core::rng::{Rng, SeedableRng, Xoshiro128PlusPlus};
 use psnn_core::{LayerParts, ModelParts};
-use psnn_train::export::{decode_network, encode_network};
+use psnn_spiking::export::{decode_network, encode_network};
 use psnn_train::firmware::write_assets;
 use std::path::{Path, PathBuf};
 
