@@ -10,6 +10,7 @@ mod cmd_common;
 mod cmd_data;
 mod cmd_eval;
 mod cmd_firmware;
+mod cmd_import;
 mod cmd_inspect;
 mod cmd_merge;
 mod cmd_posterior;
@@ -55,6 +56,15 @@ enum Command {
     #[command(after_help = "Example (three shards, run anywhere, then merged):\n  \
         psnn-cli merge shard1 shard2 shard3 --out merged   # after: psnn-cli eval --shard I/3 --out shardI")]
     Merge(cmd_merge::MergeCmd),
+    /// Put the runs of results files into a run cache, so `eval` reuses them instead of training.
+    ///
+    /// A run is reused only where its key (method, seed, configuration, data content, code version)
+    /// is the one `eval` computes: runs of other code or data are stored, never served.
+    #[command(
+        after_help = "Example (extend the published 3-seed sweep to 10 seeds):\n  \
+        psnn-cli import results/eval-paper-s0-2.json --out results && psnn-cli eval --protocol paper"
+    )]
+    Import(cmd_import::ImportCmd),
     /// Describe a model file: header, format version, numeric type, layers, parameter counts, σ
     /// statistics, CRC.
     #[command(after_help = "Examples:\n  \
@@ -177,6 +187,7 @@ fn main() {
         Command::Train(a) => exit_on_error(cmd_train::run(&a)),
         Command::Eval(a) => exit_on_error(cmd_eval::run(&a)),
         Command::Merge(a) => exit_on_error(cmd_merge::run(&a)),
+        Command::Import(a) => exit_on_error(cmd_import::run(&a)),
         Command::Inspect(a) => exit_on_error(cmd_inspect::run(&a)),
         Command::ExportFirmware(a) => exit_on_error(cmd_firmware::run(&a)),
         Command::Tune(a) => exit_on_error(cmd_tune::run(&a)),

@@ -310,3 +310,65 @@ fn two_concurrent_evals_on_one_out_dir_compute_each_run_once() {
     assert_eq!(results(&root.join("a.json")), results(&root.join("b.json")));
     let _ = std::fs::remove_dir_all(&root);
 }
+
+#[test]
+fn an_imported_results_file_is_reproduced_from_the_cache_without_training() {
+    let root = scratch("import");
+    let first = root.join("first");
+    ok(eval(&first, "2,0", &[]).output().unwrap());
+    let published = results_file(&first);
+    // A fresh folder that only has the results file: eval serves every run from the import.
+    let fresh = root.join("fresh");
+    let o = ok(Command::new(BIN)
+        .arg("import")
+        .arg(&published)
+        .arg("--out-dir")
+        .arg(&fresh)
+        .output()
+        .unwrap());
+    assert!(
+        stdout(&o).contains("psnn-naive: 2 stored, 0 already cached, 0 of another code version"),
+        "{}",
+        stdout(&o)
+    );
+    let o = ok(eval(&fresh, "2,0", &[]).output().unwrap());
+    assert_eq!(origins(&o), (0, 2), "{}", stdout(&o));
+    let again = results_file(&fresh);
+    let raw =
+        |p: &Path| -> Value { serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap() };
+    assert_eq!(
+        raw(&again),
+        raw(&published),
+        "the same document, training times included"
+    );
+    // Importing twice stores nothing new.
+    let o = ok(Command::new(BIN)
+        .args(["import"])
+        .arg(&published)
+        .arg("--out-dir")
+        .arg(&fresh)
+        .output()
+        .unwrap());
+    assert!(stdout(&o).contains("0 runs stored"), "{}", stdout(&o));
+    // A damaged document is refused with the file and the field named, and nothing is stored.
+    let mut doc = raw(&published);
+    doc["methods"]["psnn-naive"]["runs"][0]["R"][1] = serde_json::json!([0.5]);
+    let bad = root.join("bad.json");
+    std::fs::write(&bad, doc.to_string()).unwrap();
+    let empty = root.join("empty");
+    let o = Command::new(BIN)
+        .arg("import")
+        .arg(&bad)
+        .arg("--out-dir")
+        .arg(&empty)
+        .output()
+        .unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("bad.json") && err.contains("psnn-naive") && err.contains("`R`"),
+        "{err}"
+    );
+    assert_eq!(entries(&empty.join("cache")), 0);
+    let _ = std::fs::remove_dir_all(&root);
+}
