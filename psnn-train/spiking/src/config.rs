@@ -70,10 +70,6 @@ pub struct PsnnConfig {
     /// (with the Alg. 1 posterior it never ended one-class there, and calibrated its ACC was 81.0
     /// against 82.4 %, 4 seeds).
     pub head_rate: f32,
-    /// Target spike rate of every neuron of a new Gaussian head (PSNN-VCL, PSNN-VCL-ALG1),
-    /// calibrated as `head_rate` does by shifting the head's means (its variances keep their
-    /// initial value); 0 = the plain draw.
-    pub vcl_head_rate: f32,
     /// Initial log σ_w² of VCL posteriors (−11: the reference's working value; −6 forgot as NAIVE).
     pub init_logvar: f32,
     /// Variance of the task-1 prior and of every new head's prior (Alg. 1 line 1: N(0, 1)).
@@ -145,7 +141,6 @@ impl PsnnConfig {
             logvar_tensorwise: false,
             init_gain: 1.0,
             head_rate: 0.05,
-            vcl_head_rate: 0.0,
             init_logvar: -11.0,
             prior_var: 1.0,
             prior_fan_in: 0.0,
@@ -177,7 +172,7 @@ impl std::error::Error for UnknownKnob {}
 
 impl PsnnConfig {
     /// The knobs [`PsnnConfig::set`] takes, by name (the tuning grid's keys).
-    pub const KNOBS: [&'static str; 21] = [
+    pub const KNOBS: [&'static str; 20] = [
         "tau",
         "v_th",
         "lambda",
@@ -190,7 +185,6 @@ impl PsnnConfig {
         "logvar_tensorwise",
         "init_gain",
         "head_rate",
-        "vcl_head_rate",
         "eval_passes",
         "prior_fan_in",
         "posterior",
@@ -218,7 +212,6 @@ impl PsnnConfig {
             "logvar_tensorwise" => self.logvar_tensorwise = v != 0.0,
             "init_gain" => self.init_gain = v,
             "head_rate" => self.head_rate = v,
-            "vcl_head_rate" => self.vcl_head_rate = v,
             "prior_fan_in" => self.prior_fan_in = v,
             "posterior" => self.set_posterior(if v == 0.0 {
                 PosteriorRule::Alg1

@@ -24,8 +24,8 @@ fn items(task: &TaskData, head: usize) -> Vec<Item<'_>> {
 }
 
 /// Give `net` the head of task `task_id` if it has none yet: drawn from N(0, 1/√fan_in) and, for a
-/// point-estimate head with `cfg.head_rate` > 0 (a Gaussian head with `cfg.vcl_head_rate` > 0),
-/// calibrated to that firing rate on the task's training data ([`super::head_init`]).
+/// point-estimate head with `cfg.head_rate` > 0, calibrated to that firing rate on the task's
+/// training data ([`super::head_init`]; a Gaussian head keeps the draw).
 fn ensure_head(
     net: &mut Network,
     task_id: usize,
@@ -46,14 +46,9 @@ fn ensure_head(
             gaussian.then_some(cfg.init_logvar),
             seed,
         );
-        let rate = if gaussian {
-            cfg.vcl_head_rate
-        } else {
-            cfg.head_rate
-        };
-        if rate > 0.0 {
+        if cfg.head_rate > 0.0 && !gaussian {
             let cal_seed = super::mix_seed(&[seed, task_id as u64, 0xCA1B]);
-            super::head_init::calibrate(net, task_id, &task.train, rate, cal_seed);
+            super::head_init::calibrate(net, task_id, &task.train, cfg.head_rate, cal_seed);
         }
     }
 }
