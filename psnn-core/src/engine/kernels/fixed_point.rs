@@ -119,6 +119,22 @@ struct FireCtx<'c> {
 #[cold]
 #[inline(never)]
 fn near_spike(ctx: &FireCtx<'_>, u: I16F16, r: u32, i: usize) -> bool {
+    near_spike_inline(ctx, u, r, i)
+}
+
+/// [`near_spike`] for neuron `i`, pushing a spike to `out` (`n` spikes so far) itself: on ARMv6-M the
+/// firing loop then keeps neither the spike count nor the output in registers.
+#[cold]
+#[inline(never)]
+fn near_spike_push(ctx: &FireCtx<'_>, u: I16F16, r: u32, i: usize, out: &mut [u8], n: &mut usize) {
+    if near_spike_inline(ctx, u, r, i) {
+        push_spike(out, n, i);
+    }
+}
+
+/// The body of [`near_spike`] and [`near_spike_push`].
+#[inline(always)]
+fn near_spike_inline(ctx: &FireCtx<'_>, u: I16F16, r: u32, i: usize) -> bool {
     match ctx.range.decide_near(u, r) {
         Some(o) => o,
         None => exact_spike(ctx, u, r, i),
@@ -151,10 +167,23 @@ fn fire_stochastic(
     // Locals, not fields behind `&mut`: the random state and the spike count stay in registers.
     let mut g = rng.clone();
     let mut n = 0;
-    for (i, &u) in u.iter().enumerate() {
-        let r = g.next_u32();
-        if !far.silent(u, r) && near_spike(ctx, u, r, i) {
-            push_spike(out, &mut n, i);
+    if q::LONG_MUL {
+        for (i, &x) in u.iter().enumerate() {
+            let r = g.next_u32();
+            if !far.silent(x, r) && near_spike(ctx, x, r, i) {
+                push_spike(out, &mut n, i);
+            }
+        }
+    } else {
+        // ARMv6-M: no neuron index in the loop (one register fewer); the rare unsettled neuron's is
+        // found from the iterator.
+        let mut it = u.iter();
+        while let Some(&x) = it.next() {
+            let r = g.next_u32();
+            if !far.silent(x, r) {
+                let i = u.len() - it.len() - 1;
+                near_spike_push(ctx, x, r, i, out, &mut n);
+            }
         }
     }
     *rng = g;

@@ -353,24 +353,26 @@ impl SigmaRange {
         if !self.usable {
             return None;
         }
-        let (a, r, settled) = self.mirrored(u, r);
-        if a >= self.a_sat {
-            return Some(settled);
-        }
-        let at = a >> self.t;
-        if r < bound((at * self.k_lo) >> self.sh) {
-            return Some(settled);
-        }
-        let hi = if at >= self.at_hi {
-            ONE_Q24
+        // [`SigmaRange::mirrored`] by a mask instead of branches: all ones below threshold.
+        let below = u.to_bits() < self.v_th;
+        let mask = 0u32.wrapping_sub(u32::from(below));
+        let a = ((u.to_bits() as u32).wrapping_sub(self.v_th as u32) ^ mask).wrapping_sub(mask);
+        let r = (r ^ mask) >> 8;
+        // The spike is `below XOR (r' < L(z))`: `r' < L[k_min]` settles the comparison as true,
+        // `r' ≥ L[k_max]` as false.
+        let lower = if a >= self.a_sat {
+            true
         } else {
-            bound((((at + 1) * self.k_hi) >> self.sh) + 1)
+            let at = a >> self.t;
+            if r < bound((at * self.k_lo) >> self.sh) {
+                true
+            } else if at < self.at_hi && r >= bound((((at + 1) * self.k_hi) >> self.sh) + 1) {
+                false
+            } else {
+                return None;
+            }
         };
-        if r >= hi {
-            Some(!settled)
-        } else {
-            None
-        }
+        Some(below ^ lower)
     }
 }
 
