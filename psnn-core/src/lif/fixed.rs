@@ -103,6 +103,37 @@ impl Decay {
     }
 }
 
+/// `a·b` saturating at `u32::MAX`; on ARMv6-M by [`saturating_mul_narrow`] (`u32::saturating_mul` calls
+/// a 64-bit multiply there).
+#[inline(always)]
+#[must_use]
+pub fn saturating_mul_u32(a: u32, b: u32) -> u32 {
+    if LONG_MUL {
+        a.saturating_mul(b)
+    } else {
+        saturating_mul_narrow(a, b)
+    }
+}
+
+/// `a·b` saturating at `u32::MAX` from 32-bit products: exact when both factors are below 2¹⁶; else the
+/// smaller must be below 2¹⁶ and its product with the larger's high half too, and then the sum of the
+/// two partial products decides.
+#[inline(always)]
+pub(crate) fn saturating_mul_narrow(a: u32, b: u32) -> u32 {
+    let (big, small) = if a >= b { (a, b) } else { (b, a) };
+    if big >> 16 == 0 {
+        return big * small;
+    }
+    if small >> 16 != 0 {
+        return u32::MAX;
+    }
+    let hi = (big >> 16) * small;
+    if hi >> 16 != 0 {
+        return u32::MAX;
+    }
+    (hi << 16).saturating_add((big & 0xFFFF) * small)
+}
+
 /// The current `I = Σ_j q_j·2^−shift` from the exact integer sum of the active inputs' weight codes.
 #[inline(always)]
 #[must_use]
@@ -202,8 +233,7 @@ pub fn inv_sigma(s2: u32) -> InvSigma {
     if s2 == 0 {
         return InvSigma { m: 0, shift: 0 };
     }
-    let n = s2.leading_zeros() & !1;
-    let x = s2 << n; // [2³⁰, 2³²)
+    let (n, x) = normalise_even(s2); // x ∈ [2³⁰, 2³²)
     let idx = ((x >> 24) as usize).wrapping_sub(64);
     let y0 = u32::from(RSQRT_Q15.get(idx).copied().unwrap_or(1 << 15));
     // Rounded (not truncated) products, so the step has no downward bias.
@@ -217,6 +247,46 @@ pub fn inv_sigma(s2: u32) -> InvSigma {
         m: y1,
         shift: (n / 2) as i8 - 19,
     }
+}
+
+/// `(n, s2 << n)` for the even `n = leading_zeros(s2) & !1` (`s2 ≠ 0`), so the result lies in
+/// `[2³⁰, 2³²)`. On ARMv6-M, which has no count-leading-zeros instruction (the library's costs ≈ 60
+/// instructions), by [`normalise_even_narrow`], out of line.
+#[cfg_attr(
+    not(all(target_arch = "arm", not(target_has_atomic = "32"))),
+    inline(always)
+)]
+#[cfg_attr(all(target_arch = "arm", not(target_has_atomic = "32")), inline(never))]
+fn normalise_even(s2: u32) -> (u32, u32) {
+    if LONG_MUL {
+        let n = s2.leading_zeros() & !1;
+        (n, s2 << n)
+    } else {
+        normalise_even_narrow(s2)
+    }
+}
+
+/// [`normalise_even`] by four halving steps (16, 8, 4, 2 bits): the same `n` for every `s2 ≠ 0`.
+#[inline(always)]
+pub(crate) fn normalise_even_narrow(s2: u32) -> (u32, u32) {
+    let (mut n, mut x) = (0, s2);
+    if x >> 16 == 0 {
+        n += 16;
+        x <<= 16;
+    }
+    if x >> 24 == 0 {
+        n += 8;
+        x <<= 8;
+    }
+    if x >> 28 == 0 {
+        n += 4;
+        x <<= 4;
+    }
+    if x >> 30 == 0 {
+        n += 2;
+        x <<= 2;
+    }
+    (n, x)
 }
 
 /// Eq. 4 in fixed point: `ρ = logistic((u − V_th)·σ⁻¹)` as Q0.24, with σ⁻¹ from [`escape_inv_sigma`].

@@ -38,17 +38,30 @@ pub struct FixedConsts {
     const_inv: q::InvSigma,
     range0: q::SigmaRange,
     decay: q::Decay,
+    /// ARMv6-M: `range0`'s `at_hi` per `sh_lo` (a division per layer step otherwise); empty elsewhere.
+    at_hi: [u32; AT_HI_LEN],
 }
+
+/// Entries of [`FixedConsts::at_hi`]: one per `sh_lo ∈ 4..=19` on ARMv6-M (where the 32-bit form of the
+/// range decision runs), none where the 64-bit form does.
+const AT_HI_LEN: usize = if q::LONG_MUL { 0 } else { 16 };
 
 impl FixedConsts {
     fn new(p: FixedParams) -> Self {
         let sq = q::SigmaSquares::new(p.base_sigma, p.sigma_floor);
+        let range0 = q::SigmaRange::new(p.v_th, sq, 0);
+        let table = if AT_HI_LEN == 0 {
+            [0; 16]
+        } else {
+            range0.at_hi_table()
+        };
         FixedConsts {
             p,
             sq,
             const_inv: q::escape_inv_sigma(sq, U8F24::ZERO),
-            range0: q::SigmaRange::new(p.v_th, sq, 0),
+            range0,
             decay: q::Decay::new(p.tau),
+            at_hi: core::array::from_fn(|k| table.get(k).copied().unwrap_or(0)),
         }
     }
 }
@@ -497,10 +510,11 @@ impl Potential for I16F16 {
         let step_range;
         let range = match var {
             Some(_) => {
-                let bound = u32::try_from(n_active)
-                    .unwrap_or(u32::MAX)
-                    .saturating_mul(q::variance_from_code(layer.var_e0(), 0).to_bits());
-                step_range = k.range0.for_bound(bound);
+                let bound = q::saturating_mul_u32(
+                    u32::try_from(n_active).unwrap_or(u32::MAX),
+                    q::variance_from_code(layer.var_e0(), 0).to_bits(),
+                );
+                step_range = k.range0.for_bound_with(bound, &k.at_hi);
                 &step_range
             }
             None => &k.range0,

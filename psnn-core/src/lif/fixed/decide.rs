@@ -152,6 +152,14 @@ impl SigmaRange {
     /// zero sum, made once, gives every step's range cheaply.
     #[must_use]
     pub fn for_bound(&self, var_bound: u32) -> Self {
+        self.for_bound_with(var_bound, &[])
+    }
+
+    /// [`SigmaRange::for_bound`] taking the 32-bit form's `at_hi` from `at_hi[sh_lo − 4]` (the table of
+    /// [`SigmaRange::at_hi_table`]: it depends on the step only through `sh_lo ∈ 4..=19`) instead of
+    /// a division, where the table has the entry. The same range either way.
+    #[must_use]
+    pub(crate) fn for_bound_with(&self, var_bound: u32, at_hi: &[u32]) -> Self {
         let mut range = SigmaRange {
             far: FarBelow::new(I16F16::ZERO, InvSigma { m: 0, shift: 0 }),
             a_sat: u32::MAX,
@@ -171,15 +179,15 @@ impl SigmaRange {
         let m_lo = inv_min.m - (inv_min.m >> 12) - 1;
         let sh_lo = (-i32::from(inv_min.shift)).clamp(4, 19) as u32;
         // a_sat ≥ (2²⁰ + 1)·2^sh_lo / (m_lo·(1 − 2⁻¹⁴)): numerator rounded up and denominator down by the
-        // same power of two, so that one 32-bit division does (the numerator is below 2³⁹).
+        // same power of two 2^s, so that one 32-bit division does: with s = sh_lo − 11 when positive,
+        // the numerator is exactly (2²⁰ + 1)·2^min(sh_lo, 11) < 2³² (no rounding, no 64-bit shift).
         let den = m_lo - m_lo.div_ceil(1 << 14);
         let s = sh_lo.saturating_sub(11);
-        let num = (((1u64 << 20) + 1) << sh_lo).div_ceil(1 << s);
-        let (Ok(num), d) = (u32::try_from(num), den >> s) else {
-            return range;
-        };
+        let num = ((1u32 << 20) + 1) << sh_lo.min(11);
+        let d = den >> s;
         range.a_sat = num.div_ceil(d.max(1)).saturating_add(1);
-        if self.wide {
+        // An ARMv6-M build makes only 32-bit forms (`with_products(…, LONG_MUL)`): no 64-bit code there.
+        if self.wide && super::LONG_MUL {
             // kl = ⌊v_lo·(1 − 2⁻¹⁴)(1 − 2⁻¹¹)·2²⁰⌋, below 2³² (m_lo < 2¹⁶, sh_lo ≥ 4).
             range.kl =
                 ((u64::from(m_lo) * ((1 << 14) - 1) * ((1 << 11) - 1)) >> (5 + sh_lo)) as u32;
@@ -189,35 +197,28 @@ impl SigmaRange {
             let e = sh_lo - 4;
             let t = e.saturating_sub(11);
             let sh = 12 + e - t; // 12..=23
-            let k_lo = (u64::from(m_lo) * ((1 << 14) - 1) * ((1 << 11) - 1)) >> (14 + 11 + 4);
-            // k_hi = ⌈m_hi·2^(e − sh_hi)⌉ = ⌈m_hi·2^(sh_lo − sh_hi) / 16⌉; σ⁻¹ ratios beyond 2²⁶ are not
-            // handled.
-            let Some(k_hi) = (sh_lo + 30)
-                .checked_sub(u32::from(self.sh_hi))
-                .filter(|&s| s < 60)
-                .map(|s| (u64::from(self.m_hi) << s).div_ceil(1 << 34))
-            else {
+                                 // k_lo = ⌊m_lo·(2¹⁴ − 1)(2¹¹ − 1)/2²⁹⌋ in 32 bits: with p = m_lo·(2¹⁴ − 1) < 2³⁰,
+                                 // ⌊p·(2¹¹ − 1)/2¹¹⌋ = p − ⌈p/2¹¹⌉, then ⌊·/2¹⁸⌋ (nested floors of exact divisions).
+            let p = m_lo * ((1 << 14) - 1);
+            let k_lo = (p - p.div_ceil(1 << 11)) >> 18;
+            let Some(k_hi) = self.narrow_k_hi(sh_lo) else {
                 return range;
             };
-            let Ok(k_hi) = u32::try_from(k_hi) else {
-                return range;
-            };
-            if k_hi == 0 || k_hi >= 1 << 31 {
-                return range;
-            }
             // (at + 1)·k_hi ≥ 2^(sh + 8) ⇔ k_max ≥ 257 (past the table): at_hi = ⌈2^(sh + 8)/k_hi⌉ − 1.
-            range.at_hi = (1u32 << (sh + 8)).div_ceil(k_hi) - 1;
+            range.at_hi = match at_hi.get((sh_lo - 4) as usize) {
+                Some(&a) => a,
+                None => (1u32 << (sh + 8)).div_ceil(k_hi) - 1,
+            };
             range.t = t as u8;
             range.sh = sh as u8;
-            range.k_lo = k_lo as u32;
+            range.k_lo = k_lo;
             range.k_hi = k_hi;
         }
         range.usable = true;
         // Far below threshold: |Δu| ≥ a_sat/8 is |z| ≳ 2 for every σ of the step, a_sat/4 |z| ≳ 4. Below
         // threshold ρ = 1 − L(z) ≤ 1 − L[k_min(a)], which does not grow with a.
         let tier = |a_far: u32| {
-            let u = i64::from(self.v_th) - i64::from(a_far);
-            let u = u.clamp(i64::from(i32::MIN), i64::from(i32::MAX)) as i32;
+            let u = self.v_th.saturating_sub_unsigned(a_far);
             (u, ONE_Q24 - bound(range.k_min(a_far)))
         };
         let ((u_far, r24), (u_far2, r24_2)) = (tier(range.a_sat >> 3), tier(range.a_sat >> 2));
@@ -228,6 +229,47 @@ impl SigmaRange {
             r24_2,
         };
         range
+    }
+
+    /// The 32-bit form's `k_hi = ⌈m_hi·2^(e − sh_hi)⌉ = ⌈m_hi·2^(sh_lo − sh_hi) / 16⌉` for a step's
+    /// `sh_lo` (`e = sh_lo − 4`), i.e. `⌈m_hi·2^(sh_lo + 30 − sh_hi) / 2³⁴⌉`; `None` where the range is not
+    /// usable (σ⁻¹ ratios beyond 2²⁶ are not handled). In 32-bit operations: a shift left when the exponent
+    /// is not negative (checked against overflow), else a shift right rounded up.
+    #[inline(always)]
+    fn narrow_k_hi(&self, sh_lo: u32) -> Option<u32> {
+        let x = (sh_lo + 30)
+            .checked_sub(u32::from(self.sh_hi))
+            .filter(|&x| x < 60)?;
+        let k_hi = if x >= 34 {
+            let l = x - 34;
+            (self.m_hi <= u32::MAX >> l).then(|| self.m_hi << l)?
+        } else {
+            let d = 34 - x;
+            if d >= 32 {
+                u32::from(self.m_hi != 0)
+            } else {
+                (self.m_hi >> d) + u32::from(self.m_hi & ((1 << d) - 1) != 0)
+            }
+        };
+        Some(k_hi).filter(|&k| k != 0 && k < 1 << 31)
+    }
+
+    /// The 32-bit form's `at_hi` for `sh_lo = 4 + k` at index `k` (what [`SigmaRange::for_bound`]
+    /// divides out per step; 0 where that `sh_lo` leaves the range unusable, so it is never read).
+    #[must_use]
+    #[cold]
+    #[inline(never)]
+    pub(crate) fn at_hi_table(&self) -> [u32; 16] {
+        let mut table = [0u32; 16];
+        for (k, a) in (0u32..).zip(table.iter_mut()) {
+            let e = k;
+            let t = e.saturating_sub(11);
+            let sh = 12 + e - t;
+            if let Some(k_hi) = self.narrow_k_hi(4 + k) {
+                *a = (1u32 << (sh + 8)).div_ceil(k_hi) - 1;
+            }
+        }
+        table
     }
 
     /// The range for a zero σ² sum, for the 64-bit (`wide`) or the 32-bit form of
@@ -273,7 +315,7 @@ impl SigmaRange {
     /// `k_min(a)`: `L[k_min] ≤ L(z)` for `a = |u − V_th| < a_sat` (either form).
     #[inline(always)]
     fn k_min(&self, a: u32) -> u32 {
-        if self.wide {
+        if self.wide && super::LONG_MUL {
             ((u64::from(a) * u64::from(self.kl)) >> 32) as u32
         } else {
             ((a >> self.t) * self.k_lo) >> self.sh
@@ -518,5 +560,68 @@ mod tests {
             diff * 100 < decided_narrow,
             "wide {decided_wide}, narrow {decided_narrow}"
         );
+    }
+
+    /// The 32-bit forms of `for_bound`'s constants equal the 64-bit formulas they replace (for every
+    /// mantissa a σ⁻¹ can have and every exponent), and the step range taken with the `at_hi` table is
+    /// the one computed with its division.
+    #[test]
+    fn narrow_constants_equal_the_64_bit_formulas() {
+        for sh_lo in 4u32..=19 {
+            let s = sh_lo.saturating_sub(11);
+            let num64 = (((1u64 << 20) + 1) << sh_lo).div_ceil(1 << s);
+            assert_eq!(u64::from(((1u32 << 20) + 1) << sh_lo.min(11)), num64);
+        }
+        for m_lo in 0u32..1 << 17 {
+            let p = m_lo * ((1 << 14) - 1);
+            let k_lo64 = (u64::from(m_lo) * ((1 << 14) - 1) * ((1 << 11) - 1)) >> 29;
+            assert_eq!(
+                u64::from((p - p.div_ceil(1 << 11)) >> 18),
+                k_lo64,
+                "m_lo = {m_lo}"
+            );
+        }
+        let base = SigmaRange::with_products(q(1.0), SigmaSquares::new(q(0.25), q(0.001)), false);
+        for sh_hi in 4u8..=19 {
+            for m_hi in (1u32..1 << 17)
+                .step_by(7)
+                .chain([1 << 15, (1 << 16) + 17, (1 << 17) - 1])
+            {
+                let r = SigmaRange {
+                    m_hi,
+                    sh_hi,
+                    ..base
+                };
+                for sh_lo in 4u32..=19 {
+                    let old = (sh_lo + 30)
+                        .checked_sub(u32::from(sh_hi))
+                        .filter(|&x| x < 60)
+                        .map(|x| (u64::from(m_hi) << x).div_ceil(1 << 34))
+                        .and_then(|k| u32::try_from(k).ok())
+                        .filter(|&k| k != 0 && k < 1 << 31);
+                    assert_eq!(
+                        r.narrow_k_hi(sh_lo),
+                        old,
+                        "m_hi {m_hi} sh_hi {sh_hi} sh_lo {sh_lo}"
+                    );
+                }
+            }
+        }
+        let mut next = xorshift(0xA7_4171_7AB1_E5ED);
+        for _ in 0..20_000 {
+            let a = next();
+            let sq = SigmaSquares::new(
+                q([0.25, 0.0, 0.05, 1.0, 3.0, 1.0 / 256.0][(a % 6) as usize]),
+                q([0.001, 0.0, 0.3, 1.0 / 65536.0][((a >> 3) % 4) as usize]),
+            );
+            let v_th = q([1.0, 0.0, -3.0, 100.0][((a >> 6) % 4) as usize]);
+            let range0 = SigmaRange::with_products(v_th, sq, false);
+            let table = range0.at_hi_table();
+            let bound = (a >> 8) as u32 >> ((a >> 40) % 32);
+            assert_eq!(
+                range0.for_bound_with(bound, &table),
+                range0.for_bound(bound)
+            );
+        }
     }
 }

@@ -268,3 +268,67 @@ fn probability_and_bernoulli() {
     assert!(!bernoulli_spike(U8F24::ZERO, 0));
     assert!(bernoulli_spike(U8F24::from_bits(ONE_Q24), u32::MAX));
 }
+
+/// The ARMv6-M forms of two 32-bit helpers (the host runs the others) give the same bits: the
+/// halving normalisation the `leading_zeros` one for every bit length and many values of each, the
+/// split saturating product `u32::saturating_mul` around every overflow edge.
+#[test]
+fn narrow_helpers_equal_the_wide_ones() {
+    let mut next = xorshift(0x0DDB_A11C_AFE5_EED5);
+    let wide = |s2: u32| {
+        let n = s2.leading_zeros() & !1;
+        (n, s2 << n)
+    };
+    for bits in 0..32 {
+        for _ in 0..2000 {
+            let s2 = (1u32 << bits) | ((next() as u32) & ((1u32 << bits) - 1));
+            assert_eq!(super::normalise_even_narrow(s2), wide(s2), "s2 = {s2:#x}");
+        }
+    }
+    for s2 in [
+        1,
+        2,
+        3,
+        0xFFFF,
+        0x1_0000,
+        0x3FFF_FFFF,
+        0x4000_0000,
+        u32::MAX,
+    ] {
+        assert_eq!(super::normalise_even_narrow(s2), wide(s2));
+    }
+    let edges = [
+        0u32,
+        1,
+        2,
+        255,
+        256,
+        0xFFFF,
+        0x1_0000,
+        0x1_0001,
+        0xFF_FFFF,
+        0x100_0000,
+        u32::MAX,
+    ];
+    for _ in 0..200_000 {
+        let (x, y) = (next(), next());
+        let a = (x as u32) >> ((x >> 32) % 32);
+        let b = match y % 4 {
+            0 => edges[(y >> 8) as usize % edges.len()],
+            1 => (u32::MAX / a.max(1))
+                .wrapping_add(((y >> 8) % 3) as u32)
+                .wrapping_sub(1),
+            _ => (y as u32) >> ((y >> 32) % 32),
+        };
+        assert_eq!(
+            super::saturating_mul_narrow(a, b),
+            a.saturating_mul(b),
+            "{a} * {b}"
+        );
+        assert_eq!(
+            super::saturating_mul_narrow(b, a),
+            a.saturating_mul(b),
+            "{b} * {a}"
+        );
+    }
+}
