@@ -38,17 +38,30 @@ pub struct FixedConsts {
     const_inv: q::InvSigma,
     range0: q::SigmaRange,
     decay: q::Decay,
+    /// ARMv6-M: `range0`'s `at_hi` per `sh_lo` (a division per layer step otherwise); empty elsewhere.
+    at_hi: [u32; AT_HI_LEN],
 }
+
+/// Entries of [`FixedConsts::at_hi`]: one per `sh_lo ∈ 4..=19` on ARMv6-M (where the 32-bit form of the
+/// range decision runs), none where the 64-bit form does.
+const AT_HI_LEN: usize = if q::LONG_MUL { 0 } else { 16 };
 
 impl FixedConsts {
     fn new(p: FixedParams) -> Self {
         let sq = q::SigmaSquares::new(p.base_sigma, p.sigma_floor);
+        let range0 = q::SigmaRange::new(p.v_th, sq, 0);
+        let table = if AT_HI_LEN == 0 {
+            [0; 16]
+        } else {
+            range0.at_hi_table()
+        };
         FixedConsts {
             p,
             sq,
             const_inv: q::escape_inv_sigma(sq, U8F24::ZERO),
-            range0: q::SigmaRange::new(p.v_th, sq, 0),
+            range0,
             decay: q::Decay::new(p.tau),
+            at_hi: core::array::from_fn(|k| table.get(k).copied().unwrap_or(0)),
         }
     }
 }
@@ -119,6 +132,22 @@ struct FireCtx<'c> {
 #[cold]
 #[inline(never)]
 fn near_spike(ctx: &FireCtx<'_>, u: I16F16, r: u32, i: usize) -> bool {
+    near_spike_inline(ctx, u, r, i)
+}
+
+/// [`near_spike`] for neuron `i`, pushing a spike to `out` (`n` spikes so far) itself: on ARMv6-M the
+/// firing loop then keeps neither the spike count nor the output in registers.
+#[cold]
+#[inline(never)]
+fn near_spike_push(ctx: &FireCtx<'_>, u: I16F16, r: u32, i: usize, out: &mut [u8], n: &mut usize) {
+    if near_spike_inline(ctx, u, r, i) {
+        push_spike(out, n, i);
+    }
+}
+
+/// The body of [`near_spike`] and [`near_spike_push`].
+#[inline(always)]
+fn near_spike_inline(ctx: &FireCtx<'_>, u: I16F16, r: u32, i: usize) -> bool {
     match ctx.range.decide_near(u, r) {
         Some(o) => o,
         None => exact_spike(ctx, u, r, i),
@@ -151,10 +180,23 @@ fn fire_stochastic(
     // Locals, not fields behind `&mut`: the random state and the spike count stay in registers.
     let mut g = rng.clone();
     let mut n = 0;
-    for (i, &u) in u.iter().enumerate() {
-        let r = g.next_u32();
-        if !far.silent(u, r) && near_spike(ctx, u, r, i) {
-            push_spike(out, &mut n, i);
+    if q::LONG_MUL {
+        for (i, &x) in u.iter().enumerate() {
+            let r = g.next_u32();
+            if !far.silent(x, r) && near_spike(ctx, x, r, i) {
+                push_spike(out, &mut n, i);
+            }
+        }
+    } else {
+        // ARMv6-M: no neuron index in the loop (one register fewer); the rare unsettled neuron's is
+        // found from the iterator.
+        let mut it = u.iter();
+        while let Some(&x) = it.next() {
+            let r = g.next_u32();
+            if !far.silent(x, r) {
+                let i = u.len() - it.len() - 1;
+                near_spike_push(ctx, x, r, i, out, &mut n);
+            }
         }
     }
     *rng = g;
@@ -468,10 +510,11 @@ impl Potential for I16F16 {
         let step_range;
         let range = match var {
             Some(_) => {
-                let bound = u32::try_from(n_active)
-                    .unwrap_or(u32::MAX)
-                    .saturating_mul(q::variance_from_code(layer.var_e0(), 0).to_bits());
-                step_range = k.range0.for_bound(bound);
+                let bound = q::saturating_mul_u32(
+                    u32::try_from(n_active).unwrap_or(u32::MAX),
+                    q::variance_from_code(layer.var_e0(), 0).to_bits(),
+                );
+                step_range = k.range0.for_bound_with(bound, &k.at_hi);
                 &step_range
             }
             None => &k.range0,
