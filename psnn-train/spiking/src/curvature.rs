@@ -24,6 +24,8 @@ use super::trainer::Item;
 /// Samples whose squared gradients one worker sums in order; the chunk sums are then added in chunk
 /// order, so the Fisher is the same for any thread count.
 const CHUNK: usize = 8;
+/// Chunk sums alive at once (each is a copy of the network's weight shapes).
+const WINDOW: usize = 16;
 
 /// Draw a class from `softmax(λ·counts)` with one uniform `r ∈ [0, 1)`.
 fn sample_label(counts: &[u32], lambda: f32, r: f32) -> usize {
@@ -110,10 +112,13 @@ pub fn fisher(
             *a += x * x;
         }
     };
-    let parts: Vec<Fisher> = items
-        .par_chunks(CHUNK)
-        .enumerate()
-        .map(|(c, chunk)| {
+    let mut total = zero.clone();
+    let n_trunk = total.trunk.len();
+    super::map_fold_in_order(
+        items,
+        CHUNK,
+        WINDOW,
+        |c, chunk| {
             let mut sum = zero.clone();
             let (mut fwd, mut bwd, mut g) = (
                 Forward::default(),
@@ -171,27 +176,32 @@ pub fn fisher(
                 }
             }
             sum
-        })
-        .collect();
-    let mut total = zero;
+        },
+        |p| {
+            let all = total
+                .trunk
+                .iter_mut()
+                .chain(std::iter::once(&mut total.head))
+                .chain(total.along.iter_mut());
+            for (k, f) in all.enumerate() {
+                let part = match k {
+                    k if k < n_trunk => &p.trunk[k],
+                    k if k == n_trunk => &p.head,
+                    k => &p.along[k - n_trunk - 1],
+                };
+                for (a, &x) in f.iter_mut().zip(part) {
+                    *a += x;
+                }
+            }
+        },
+    );
     let inv = 1.0 / (items.len().max(1) * cfg.fisher_passes.max(1)) as f32;
-    let n_trunk = total.trunk.len();
     let all = total
         .trunk
         .iter_mut()
         .chain(std::iter::once(&mut total.head))
         .chain(total.along.iter_mut());
-    for (k, f) in all.enumerate() {
-        for p in &parts {
-            let part = match k {
-                k if k < n_trunk => &p.trunk[k],
-                k if k == n_trunk => &p.head,
-                k => &p.along[k - n_trunk - 1],
-            };
-            for (a, &x) in f.iter_mut().zip(part) {
-                *a += x;
-            }
-        }
+    for f in all {
         for a in f.iter_mut() {
             *a *= inv;
         }

@@ -28,6 +28,8 @@ use super::trainer::Item;
 /// Samples one worker handles in order; chunk sums are added in chunk order (thread-count
 /// independent).
 const CHUNK: usize = 8;
+/// Chunk sums alive at once (each holds the input covariances of every layer, ≈ 0.3 MiB).
+const WINDOW: usize = 16;
 
 /// Stream tag of the forward passes that measure the presynaptic activity after a task.
 const ACTIVITY_STREAM: u64 = TRAIN_STREAM ^ 1;
@@ -61,10 +63,12 @@ pub fn input_stats(
             .map(|&n| (vec![0.0; n], vec![0.0; if with_cov { n * n } else { 0 }]))
             .collect()
     };
-    let parts: Vec<Vec<(Vec<f64>, Vec<f64>)>> = items
-        .par_chunks(CHUNK)
-        .enumerate()
-        .map(|(c, chunk)| {
+    let mut total = zero();
+    super::map_fold_in_order(
+        items,
+        CHUNK,
+        WINDOW,
+        |c, chunk| {
             let mut sum = zero();
             let mut fwd = Forward::default();
             let mut rate: Vec<Vec<f64>> = dims.iter().map(|&n| vec![0.0; n]).collect();
@@ -104,19 +108,18 @@ pub fn input_stats(
                 }
             }
             sum
-        })
-        .collect();
-    let mut total = zero();
-    for p in &parts {
-        for ((m, m2), (pm, pm2)) in total.iter_mut().zip(p) {
-            for (a, &x) in m.iter_mut().zip(pm) {
-                *a += x;
+        },
+        |p| {
+            for ((m, m2), (pm, pm2)) in total.iter_mut().zip(&p) {
+                for (a, &x) in m.iter_mut().zip(pm) {
+                    *a += x;
+                }
+                for (a, &x) in m2.iter_mut().zip(pm2) {
+                    *a += x;
+                }
             }
-            for (a, &x) in m2.iter_mut().zip(pm2) {
-                *a += x;
-            }
-        }
-    }
+        },
+    );
     let inv = 1.0 / items.len().max(1) as f64;
     total
         .into_iter()

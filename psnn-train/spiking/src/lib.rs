@@ -57,4 +57,29 @@ pub fn mix_seed(words: &[u64]) -> u64 {
     h
 }
 
+/// Map every `chunk`-sized slice of `items` (slice `c` is `items[c·chunk ..]`) in parallel and fold
+/// the results in slice order, `window` slices at a time: the fold sees exactly the sequence of a
+/// full `par_chunks(chunk).map(..).collect()` followed by an in-order fold (so the result does not
+/// depend on the thread count or on `window`), but at most `window` results are alive at once — a
+/// per-slice result can be a full copy of the network's weights.
+pub(crate) fn map_fold_in_order<I: Sync, T: Send>(
+    items: &[I],
+    chunk: usize,
+    window: usize,
+    map: impl Fn(usize, &[I]) -> T + Sync,
+    mut fold: impl FnMut(T),
+) {
+    use rayon::prelude::*;
+    let slices: Vec<&[I]> = items.chunks(chunk.max(1)).collect();
+    let window = window.max(1);
+    for (w, group) in slices.chunks(window).enumerate() {
+        let parts: Vec<T> = group
+            .par_iter()
+            .enumerate()
+            .map(|(k, s)| map(w * window + k, s))
+            .collect();
+        parts.into_iter().for_each(&mut fold);
+    }
+}
+
 psnn_build::code_version!(psnn_cl, psnn_data, psnn_kernels);
