@@ -83,3 +83,36 @@ pub(crate) fn map_fold_in_order<I: Sync, T: Send>(
 }
 
 psnn_build::code_version!(psnn_cl, psnn_data, psnn_kernels);
+
+#[cfg(test)]
+mod tests {
+    use super::map_fold_in_order;
+
+    #[test]
+    fn the_in_order_fold_does_not_depend_on_the_window() {
+        // Float sums of chunk sums: any reordering would change the bits.
+        let items: Vec<f32> = (0..203)
+            .map(|i| ((i * 7919) % 1000) as f32 * 1e-3 + 1e-7)
+            .collect();
+        let fold_with = |window: usize| {
+            let mut order = Vec::new();
+            let mut total = 0.0f32;
+            map_fold_in_order(
+                &items,
+                8,
+                window,
+                |c, s| (c, s.iter().fold(0.0f32, |a, &x| a + x)),
+                |(c, x)| {
+                    order.push(c);
+                    total += x;
+                },
+            );
+            (order, total.to_bits())
+        };
+        let (order, bits) = fold_with(1);
+        assert_eq!(order, (0..items.len().div_ceil(8)).collect::<Vec<_>>());
+        for w in [2, 3, 16, 1000] {
+            assert_eq!(fold_with(w), (order.clone(), bits), "window {w}");
+        }
+    }
+}
