@@ -13,7 +13,6 @@
 //! gradients of one stochastic pass per sample.
 
 use rand::RngExt;
-use rayon::prelude::*;
 
 use super::backward::{sample_gradient, Backward, SampleGrad};
 use super::config::PsnnConfig;
