@@ -16,7 +16,6 @@
 //!   marginal variances of that Gaussian, and the trunk's Gaussians (rank-one terms of earlier tasks
 //!   kept) are the next task's prior. The trained head gets the diagonal step against its own prior.
 
-
 use super::config::PsnnConfig;
 use super::curvature::{fisher, FisherLabels, TRAIN_STREAM};
 use super::forward::{self, Forward};
