@@ -24,13 +24,20 @@ fi
 if [[ $part == all || $part == shift ]]; then
     # Data the recipe was not tuned on: generator seed 1, difficulty 1.3, 3 seeds.
     run eval --protocol paper --seeds 0..3 --data-seed 1 --difficulty 1.3 --out results \
+        --methods psnn-vcl,ann-ewc,ann-lwf \
         --json results/eval-data1-diff1.3.json --figure results/fig-data1-diff1.3
+    run eval --protocol paper --seeds 0..3 --data-seed 1 --difficulty 1.3 --out results \
+        --methods psnn-jt --json results/eval-data1-diff1.3-psnn-jt.json \
+        --figure results/fig-data1-diff1.3-psnn-jt
 fi
 if [[ $part == all || $part == variants ]]; then
     # Generator variants (psnn_data::synthetic::variant): does every method learn every task?
     for v in slip-onset slip-pattern timing; do
         run eval --protocol paper --seeds 0..3 --variant "$v" --out results \
-            --methods psnn-naive,psnn-jt,psnn-vcl,ann-jt \
+            --methods psnn-naive,psnn-jt \
             --json "results/eval-variant-$v.json" --figure "results/fig-variant-$v"
+        run eval --protocol paper --seeds 0..3 --variant "$v" --out results \
+            --methods psnn-vcl \
+            --json "results/eval-variant-$v-psnn-vcl.json" --figure "results/fig-variant-$v-psnn-vcl"
     done
 fi
