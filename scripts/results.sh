@@ -39,5 +39,8 @@ if [[ $part == all || $part == variants ]]; then
         run eval --protocol paper --seeds 0..3 --variant "$v" --out results \
             --methods psnn-vcl \
             --json "results/eval-variant-$v-psnn-vcl.json" --figure "results/fig-variant-$v-psnn-vcl"
+        run eval --protocol paper --seeds 0..3 --variant "$v" --out results \
+            --methods ann-jt \
+            --json "results/eval-variant-$v-ann-jt.json" --figure "results/fig-variant-$v-ann-jt"
     done
 fi
