@@ -52,24 +52,22 @@ pub fn run(a: &ImportCmd) -> Result<(), String> {
             .map_err(|e| format!("{}: not JSON: {e}", file.display()))?;
         all.extend(runs_of(&doc).map_err(|e| format!("{}: {e}", file.display()))?);
     }
-    {
-        for (key, run) in all {
-            let t = tally.entry(key.method.clone()).or_default();
-            let current = key
-                .method
-                .parse::<MethodId>()
-                .is_ok_and(|m| run_code_version(m) == key.code);
-            if !current {
-                t.2 += 1;
-            }
-            match cache.get::<Run>(&key) {
-                Lookup::Hit(_) => t.1 += 1,
-                Lookup::Missing | Lookup::Invalid(_) => {
-                    cache
-                        .put(&key, &run)
-                        .map_err(|e| format!("{}: {e}", cache.dir().display()))?;
-                    t.0 += 1;
-                }
+    for (key, run) in all {
+        let t = tally.entry(key.method.clone()).or_default();
+        let current = key
+            .method
+            .parse::<MethodId>()
+            .is_ok_and(|m| run_code_version(m) == key.code);
+        if !current {
+            t.2 += 1;
+        }
+        match cache.get::<Run>(&key) {
+            Lookup::Hit(_) => t.1 += 1,
+            Lookup::Missing | Lookup::Invalid(_) => {
+                cache
+                    .put(&key, &run)
+                    .map_err(|e| format!("{}: {e}", cache.dir().display()))?;
+                t.0 += 1;
             }
         }
     }
@@ -105,6 +103,11 @@ impl std::fmt::Display for NotAResultsFile {
 
 impl std::error::Error for NotAResultsFile {}
 
+/// A field read by `serde_json::from_value`, its error naming `what`.
+fn typed<T>(read: serde_json::Result<T>, what: String) -> Result<T, NotAResultsFile> {
+    read.map_err(|e| NotAResultsFile(format!("{what}: {e}")))
+}
+
 /// The test-set size in a task description `name: C classes, N train / M test`.
 fn n_test_of(task: &str) -> Option<usize> {
     let (_, tail) = task.rsplit_once('/')?;
@@ -113,12 +116,11 @@ fn n_test_of(task: &str) -> Option<usize> {
 
 /// Every run of a document written by `Report::to_json`, with the cache key it was computed
 /// under (method, seed, resolved configuration, data, code version): the inverse of `to_json`, so
-/// a published results file can seed a run cache . Malformed parts are
-/// refused with the field that is wrong, never guessed.
+/// a published results file can seed a run cache. Malformed parts are refused with the field
+/// that is wrong, never guessed.
 pub fn runs_of(doc: &Value) -> Result<Vec<(RunKey, Run)>, NotAResultsFile> {
     let bad = |what: String| NotAResultsFile(what);
-    let data: DataId =
-        serde_json::from_value(doc["data"].clone()).map_err(|e| bad(format!("`data`: {e}")))?;
+    let data: DataId = typed(serde_json::from_value(doc["data"].clone()), "`data`".into())?;
     let n_test: Vec<usize> = data
         .tasks
         .iter()
@@ -130,8 +132,7 @@ pub fn runs_of(doc: &Value) -> Result<Vec<(RunKey, Run)>, NotAResultsFile> {
     let mut out = Vec::new();
     for (name, m) in methods {
         let field = |k: &str| format!("method `{name}`: `{k}`");
-        let tasks: Vec<String> = serde_json::from_value(m["tasks"].clone())
-            .map_err(|e| bad(format!("{}: {e}", field("tasks"))))?;
+        let tasks: Vec<String> = typed(serde_json::from_value(m["tasks"].clone()), field("tasks"))?;
         if tasks.len() != n_test.len() {
             return Err(bad(format!(
                 "{}: {} tasks, the data has {}",
@@ -156,11 +157,13 @@ pub fn runs_of(doc: &Value) -> Result<Vec<(RunKey, Run)>, NotAResultsFile> {
                 .as_u64()
                 .ok_or_else(|| bad(field("runs[].seed")))?;
             let at = |k: &str| format!("method `{name}` seed {seed}: `{k}`");
-            let untrained: Vec<f64> = serde_json::from_value(r["untrained"].clone())
-                .map_err(|e| bad(format!("{}: {e}", at("untrained"))))?;
+            let untrained: Vec<f64> = typed(
+                serde_json::from_value(r["untrained"].clone()),
+                at("untrained"),
+            )?;
             let matrix = |k: &str| -> Result<Option<AccuracyMatrix>, NotAResultsFile> {
-                let rows: Option<Vec<Option<Vec<f64>>>> = serde_json::from_value(r[k].clone())
-                    .map_err(|e| bad(format!("{}: {e}", at(k))))?;
+                let rows: Option<Vec<Option<Vec<f64>>>> =
+                    typed(serde_json::from_value(r[k].clone()), at(k))?;
                 let Some(rows) = rows else { return Ok(None) };
                 let t = tasks.len();
                 let shaped = rows.len() == t
@@ -192,10 +195,14 @@ pub fn runs_of(doc: &Value) -> Result<Vec<(RunKey, Run)>, NotAResultsFile> {
                 seed,
                 r: r_main,
                 r_fixed: matrix("R_fixed")?,
-                calibration: serde_json::from_value(r["calibration"].clone())
-                    .map_err(|e| bad(format!("{}: {e}", at("calibration"))))?,
-                train_secs: serde_json::from_value(r["train_secs"].clone())
-                    .map_err(|e| bad(format!("{}: {e}", at("train_secs"))))?,
+                calibration: typed(
+                    serde_json::from_value(r["calibration"].clone()),
+                    at("calibration"),
+                )?,
+                train_secs: typed(
+                    serde_json::from_value(r["train_secs"].clone()),
+                    at("train_secs"),
+                )?,
                 model_bytes,
                 params,
                 computed_by: r["computed_by"]

@@ -29,8 +29,8 @@ pub struct TuneCmd {
     /// Grid `key=v1,v2;key2=v3,...` (every combination runs). Protocol keys reach every method:
     /// epochs, batch_size, lr. PSNN keys reach the psnn-* methods: tau, v_th, lambda, base_sigma,
     /// init_logvar, prior_var, kl_scale, curvature, logvar_lr_scale, logvar_tensorwise, init_gain,
-    /// head_rate, eval_passes, prior_fan_in, posterior, learn_var, kl_n, coherent,
-    /// directions, fisher_passes. ANN keys reach the ann-* methods: t_steps, forget_bias, fc_relu, ewc_lambda,
+    /// head_rate, eval_passes, prior_fan_in, posterior, learn_var, kl_n, coherent, directions,
+    /// fisher_passes. ANN keys reach the ann-* methods: t_steps, forget_bias, fc_relu, ewc_lambda,
     /// ewc_fisher_samples, si_c, si_xi, si_path_total, lwf_alpha, lwf_temperature,
     /// vcl_train_samples, vcl_test_samples, vcl_logvar_init, vcl_prior_var. Default: each ANN
     /// CL method's strength (ewc_lambda, si_c, lwf_alpha, vcl_logvar_init) over four values, the

@@ -61,8 +61,8 @@ enum Command {
     /// A run is reused only where its key (method, seed, configuration, data content, code version)
     /// is the one `eval` computes: runs of other code or data are stored, never served.
     #[command(
-        after_help = "Example (extend the published 3-seed sweep to 10 seeds):\n  \
-        psnn-cli import results/eval-paper-s0-2.json --out results && psnn-cli eval --protocol paper"
+        after_help = "Example (reuse the published runs, train only what they lack):\n  \
+        psnn-cli import results/eval-paper.json --out results && psnn-cli eval --protocol paper"
     )]
     Import(cmd_import::ImportCmd),
     /// Describe a model file: header, format version, numeric type, layers, parameter counts, σ

@@ -70,6 +70,23 @@ pub struct Fisher {
     pub along: Vec<Vec<f32>>,
 }
 
+impl Fisher {
+    /// Every vector, trunk layers then head then `along`.
+    fn tensors(&self) -> impl Iterator<Item = &Vec<f32>> {
+        self.trunk
+            .iter()
+            .chain(std::iter::once(&self.head))
+            .chain(&self.along)
+    }
+
+    fn tensors_mut(&mut self) -> impl Iterator<Item = &mut Vec<f32>> {
+        self.trunk
+            .iter_mut()
+            .chain(std::iter::once(&mut self.head))
+            .chain(&mut self.along)
+    }
+}
+
 /// Diagonal Fisher `mean over samples of (∂ log p(y|x)/∂μ)²` of every trunk layer and of the items'
 /// head over `items`, `cfg.fisher_passes` stochastic passes per sample, and (when `directions` holds a set of unit
 /// vectors over the inputs of every trunk layer) the Fisher along those directions. The streams are seeded from (`seed`, `task`,
@@ -112,7 +129,6 @@ pub fn fisher(
         }
     };
     let mut total = zero.clone();
-    let n_trunk = total.trunk.len();
     super::map_fold_in_order(
         items,
         CHUNK,
@@ -177,17 +193,7 @@ pub fn fisher(
             sum
         },
         |p| {
-            let all = total
-                .trunk
-                .iter_mut()
-                .chain(std::iter::once(&mut total.head))
-                .chain(total.along.iter_mut());
-            for (k, f) in all.enumerate() {
-                let part = match k {
-                    k if k < n_trunk => &p.trunk[k],
-                    k if k == n_trunk => &p.head,
-                    k => &p.along[k - n_trunk - 1],
-                };
+            for (f, part) in total.tensors_mut().zip(p.tensors()) {
                 for (a, &x) in f.iter_mut().zip(part) {
                     *a += x;
                 }
@@ -195,12 +201,7 @@ pub fn fisher(
         },
     );
     let inv = 1.0 / (items.len().max(1) * cfg.fisher_passes.max(1)) as f32;
-    let all = total
-        .trunk
-        .iter_mut()
-        .chain(std::iter::once(&mut total.head))
-        .chain(total.along.iter_mut());
-    for f in all {
+    for f in total.tensors_mut() {
         for a in f.iter_mut() {
             *a *= inv;
         }
