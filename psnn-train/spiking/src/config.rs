@@ -100,7 +100,9 @@ pub struct PsnnConfig {
     pub kl_n: usize,
     /// Multiplier of KL/N_task in the loss (1.0 = Eq. 8 per sample). 0.1, chosen on the validation
     /// carve-out over 4 run seeds (TRAINING.md): with 1.0 the anchor, ∝ 1/N_task, all but freezes the
-    /// small last task (Slip, 64 training samples there) — ACC 76.1 against 81.7 %.
+    /// small last task (Slip, 64 training samples there) — ACC 76.1 against 81.7 %. The Laplace
+    /// rule's 3·10⁻⁵ (per `kl_n` samples) is the best of 10⁻⁵, 3·10⁻⁵ and 10⁻⁴ on the validation
+    /// carve-outs of two generators (`docs/slip-shift.md`).
     pub kl_scale: f32,
     /// γ of the curvature correction ([`super::curvature`]): after each task the trunk precision
     /// gains `γ·N_task·F` (sampled Fisher of the means). 0 = off (Alg. 1 as written).
@@ -244,7 +246,7 @@ impl PsnnConfig {
     ///   init −11, N(0, 1) prior, KL × 0.1 / N_task, Adam on log σ², no curvature).
     /// * [`PosteriorRule::Laplace`]: the online-Laplace posterior ([`super::laplace`]) chosen on the
     ///   validation carve-out (TRAINING.md): prior N(0, 0.1/fan_in), variances held during a task,
-    ///   KL × 10⁻⁴ per 500 samples, γ = 10⁶, rank-one terms × 3 along 4 activity directions.
+    ///   KL × 3·10⁻⁵ per 500 samples, γ = 10⁶, rank-one terms × 3 along 4 activity directions.
     pub fn set_posterior(&mut self, rule: PosteriorRule) {
         self.posterior = rule;
         self.fisher_passes = 1;
@@ -266,7 +268,7 @@ impl PsnnConfig {
                 self.prior_fan_in = 0.1;
                 self.learn_var = false;
                 self.kl_n = 500;
-                self.kl_scale = 1e-4;
+                self.kl_scale = 3e-5;
                 self.curvature = 1e6;
                 self.coherent = 3.0;
                 self.directions = 4;
@@ -331,7 +333,7 @@ mod tests {
         assert_eq!(c.posterior, PosteriorRule::Laplace);
         assert_eq!(
             (c.prior_fan_in, c.learn_var, c.kl_n, c.kl_scale, c.curvature),
-            (0.1, false, 500, 1e-4, 1e6)
+            (0.1, false, 500, 3e-5, 1e6)
         );
         assert_eq!((c.coherent, c.directions, c.fisher_passes), (3.0, 4, 1));
         assert_eq!(c.fresh_prior_var(128), 0.1 / 128.0);
