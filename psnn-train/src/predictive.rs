@@ -2,9 +2,8 @@
 //! counts, for the calibration figures ([`psnn_cl::calibration`]).
 //!
 //! - A PSNN is evaluated on **psnn-core's engine** (the device path), f32 or fixed point as its model
-//!   file says. With K Monte-Carlo passes (pass `p` of sample `k` seeded `sample_seed(seed, k) + p`,
-//!   exactly as psnn-core's `mc_vote`, so the predictions are those of `psnn_spiking::device`), two
-//!   distributions come out of the same passes: [`Distribution::Vote`], the vote fractions (coarse:
+//!   file says, by [`psnn_spiking::device::evaluate`] (K Monte-Carlo passes per sample, as psnn-core's
+//!   `mc_vote`). Two distributions come out of the same passes: [`Distribution::Vote`], the vote fractions (coarse:
 //!   steps of 1/K), and [`Distribution::SpikeSoftmax`], the mean over the passes of the engine's
 //!   softmax of `λ·spike count`. Deterministic firing is one pass.
 //! - Any learner through [`psnn_cl::ContinualLearner::predict_proba`]: [`Distribution::Softmax`]
@@ -12,12 +11,10 @@
 //!   trainer's forward pass it is the vote distribution.
 
 use psnn_cl::learner::{argmax, ContinualLearner};
-use psnn_core::engine::{Engine, Mode, Potential};
-use psnn_core::model::{Model, Numeric};
+use psnn_core::model::Model;
 use psnn_data::Sample;
-use psnn_spiking::trainer::sample_seed;
+use psnn_spiking::device::{DeviceError, SampleVotes};
 use psnn_spiking::EvalMode;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Which predictive distribution a figure is of.
@@ -67,88 +64,6 @@ pub struct Predictive {
     pub dists: Vec<(Distribution, Vec<Vec<f32>>)>,
 }
 
-/// Engine capacities for host-side evaluation: up to 4 trunk layers of ≤ 256 neurons, heads ≤ 64
-/// (those of `psnn_spiking::device`).
-type HostEngine<'m, T> = Engine<'m, T, 4, 256, 64>;
-
-/// A numeric path whose probabilities can be read as f32.
-trait ToF32: Potential {
-    fn to_f32(self) -> f32;
-}
-
-impl ToF32 for f32 {
-    fn to_f32(self) -> f32 {
-        self
-    }
-}
-
-impl ToF32 for psnn_core::I16F16 {
-    fn to_f32(self) -> f32 {
-        self.to_num()
-    }
-}
-
-/// One sample's prediction, vote fractions and mean spike softmax.
-type SampleOut = (u16, Vec<f32>, Vec<f32>);
-
-fn run<T: ToF32>(
-    model: &Model<'_>,
-    head: usize,
-    samples: &[Sample],
-    mode: EvalMode,
-    seed: u64,
-) -> Result<Vec<SampleOut>, String> {
-    let (core_mode, passes) = match mode {
-        EvalMode::Deterministic => (Mode::Deterministic, 1u16),
-        EvalMode::Stochastic { passes } => (
-            Mode::Stochastic,
-            u16::try_from(passes.max(1)).map_err(|_| {
-                format!(
-                    "{passes} evaluation passes: psnn-core counts at most {} votes",
-                    u16::MAX
-                )
-            })?,
-        ),
-    };
-    // Validate once (capacity, numeric, head) before the parallel loop.
-    let n = HostEngine::<T>::new(model, head, core_mode, 0)
-        .map_err(|e| e.to_string())?
-        .n_classes();
-    samples
-        .par_iter()
-        .enumerate()
-        .map(|(k, s)| {
-            let mut e =
-                HostEngine::<T>::new(model, head, core_mode, 0).map_err(|e| e.to_string())?;
-            let steps: Vec<&[u16]> = (0..s.spikes.n_steps())
-                .map(|t| s.spikes.active(t))
-                .collect();
-            let base = sample_seed(seed, k);
-            let mut votes = vec![0u16; n];
-            let mut soft = vec![0f64; n];
-            let mut buf = [T::default(); 64];
-            for p in 0..passes {
-                let c = e
-                    .classify(&steps[..], base.wrapping_add(u64::from(p)))
-                    .map_err(|e| format!("sample {k}: {e}"))?;
-                votes[c] += 1;
-                let m = e.probabilities(&mut buf[..n]);
-                for (a, b) in soft.iter_mut().zip(&buf[..m]) {
-                    *a += f64::from(b.to_f32());
-                }
-            }
-            let k = f32::from(passes);
-            Ok((
-                psnn_core::engine::argmax(&votes) as u16,
-                votes.iter().map(|&v| f32::from(v) / k).collect(),
-                soft.iter()
-                    .map(|&s| (s / f64::from(passes)) as f32)
-                    .collect(),
-            ))
-        })
-        .collect()
-}
-
 /// Predictions and the vote and spike-softmax distributions of `model`'s head `head` on `samples`,
 /// on the engine of the file's numeric.
 pub fn device(
@@ -157,18 +72,15 @@ pub fn device(
     samples: &[Sample],
     mode: EvalMode,
     seed: u64,
-) -> Result<Predictive, String> {
-    let out = match model.numeric() {
-        Numeric::F32 => run::<f32>(model, head, samples, mode, seed)?,
-        Numeric::Fixed => run::<psnn_core::I16F16>(model, head, samples, mode, seed)?,
-    };
-    let mut labels = Vec::with_capacity(out.len());
-    let (mut vote, mut soft) = (Vec::new(), Vec::new());
-    for (l, v, s) in out {
-        labels.push(l);
-        vote.push(v);
-        soft.push(s);
-    }
+) -> Result<Predictive, DeviceError> {
+    let out = psnn_spiking::device::evaluate(model, head, samples, mode, seed)?;
+    let passes = |v: &SampleVotes| f32::from(v.votes.iter().sum::<u16>());
+    let vote = out
+        .iter()
+        .map(|v| v.votes.iter().map(|&c| f32::from(c) / passes(v)).collect())
+        .collect();
+    let labels = out.iter().map(|v| v.prediction).collect();
+    let soft = out.into_iter().map(|v| v.spike_softmax).collect();
     Ok(Predictive {
         labels,
         dists: vec![
@@ -191,12 +103,13 @@ pub fn learner(learner: &dyn ContinualLearner, task: usize, samples: &[Sample]) 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use psnn_core::model::Numeric;
     use psnn_data::synthetic::{generate, SyntheticConfig};
     use psnn_spiking::export::encode_network;
     use psnn_spiking::{Network, PsnnConfig};
 
     #[test]
-    fn device_predictions_are_psnn_spikings_and_the_distributions_are_proper() {
+    fn device_distributions_are_proper_and_their_vote_argmax_is_the_prediction() {
         let bench = generate(&SyntheticConfig {
             per_class: Some(2),
             n_steps: 40,
@@ -239,6 +152,6 @@ mod tests {
             1,
         )
         .unwrap_err();
-        assert!(e.contains("65536"), "{e}");
+        assert!(e.to_string().contains("65536"), "{e}");
     }
 }

@@ -133,6 +133,23 @@ pub struct SigmaRange {
     usable: bool,
 }
 
+/// The 32-bit form's shifts `(t, sh)` for a step's `sh_lo ∈ 4..=19`: σ⁻¹ = m·2^−sh_lo, scaled by 2^e with
+/// `e = sh_lo − 4` so that `k_lo ≈ m_lo/16` keeps 11+ bits; `a` is shifted right by `t = max(e − 11, 0)`,
+/// which keeps `sh = 12 + e − t` in `12..=23`.
+#[inline(always)]
+fn narrow_shifts(sh_lo: u32) -> (u32, u32) {
+    let e = sh_lo - 4;
+    let t = e.saturating_sub(11);
+    (t, 12 + e - t)
+}
+
+/// The 32-bit form's `at_hi`: `(at + 1)·k_hi ≥ 2^(sh + 8)` ⇔ `k_max ≥ 257` (past the table), so
+/// `at_hi = ⌈2^(sh + 8)/k_hi⌉ − 1`.
+#[inline(always)]
+fn narrow_at_hi(sh: u32, k_hi: u32) -> u32 {
+    (1u32 << (sh + 8)).div_ceil(k_hi) - 1
+}
+
 /// Lower bound of the table logistic at `|z| = k·2⁻⁴` and upper bound below it: the table entry, 1 past it.
 #[inline(always)]
 fn bound(k: u32) -> u32 {
@@ -192,22 +209,17 @@ impl SigmaRange {
             range.kl =
                 ((u64::from(m_lo) * ((1 << 14) - 1) * ((1 << 11) - 1)) >> (5 + sh_lo)) as u32;
         } else {
-            // σ⁻¹ = m·2^−sh with sh ∈ 4..=19; scaled by 2^e with e = sh_lo − 4, k_lo ≈ m_lo/16 has 11+
-            // bits.
-            let e = sh_lo - 4;
-            let t = e.saturating_sub(11);
-            let sh = 12 + e - t; // 12..=23
-                                 // k_lo = ⌊m_lo·(2¹⁴ − 1)(2¹¹ − 1)/2²⁹⌋ in 32 bits: with p = m_lo·(2¹⁴ − 1) < 2³⁰,
-                                 // ⌊p·(2¹¹ − 1)/2¹¹⌋ = p − ⌈p/2¹¹⌉, then ⌊·/2¹⁸⌋ (nested floors of exact divisions).
+            let (t, sh) = narrow_shifts(sh_lo);
+            // k_lo = ⌊m_lo·(2¹⁴ − 1)(2¹¹ − 1)/2²⁹⌋ in 32 bits: with p = m_lo·(2¹⁴ − 1) < 2³⁰,
+            // ⌊p·(2¹¹ − 1)/2¹¹⌋ = p − ⌈p/2¹¹⌉, then ⌊·/2¹⁸⌋ (nested floors of exact divisions).
             let p = m_lo * ((1 << 14) - 1);
             let k_lo = (p - p.div_ceil(1 << 11)) >> 18;
             let Some(k_hi) = self.narrow_k_hi(sh_lo) else {
                 return range;
             };
-            // (at + 1)·k_hi ≥ 2^(sh + 8) ⇔ k_max ≥ 257 (past the table): at_hi = ⌈2^(sh + 8)/k_hi⌉ − 1.
             range.at_hi = match at_hi.get((sh_lo - 4) as usize) {
                 Some(&a) => a,
-                None => (1u32 << (sh + 8)).div_ceil(k_hi) - 1,
+                None => narrow_at_hi(sh, k_hi),
             };
             range.t = t as u8;
             range.sh = sh as u8;
@@ -261,12 +273,9 @@ impl SigmaRange {
     #[inline(never)]
     pub(crate) fn at_hi_table(&self) -> [u32; 16] {
         let mut table = [0u32; 16];
-        for (k, a) in (0u32..).zip(table.iter_mut()) {
-            let e = k;
-            let t = e.saturating_sub(11);
-            let sh = 12 + e - t;
-            if let Some(k_hi) = self.narrow_k_hi(4 + k) {
-                *a = (1u32 << (sh + 8)).div_ceil(k_hi) - 1;
+        for (sh_lo, a) in (4u32..).zip(table.iter_mut()) {
+            if let Some(k_hi) = self.narrow_k_hi(sh_lo) {
+                *a = narrow_at_hi(narrow_shifts(sh_lo).1, k_hi);
             }
         }
         table
