@@ -4,7 +4,7 @@
 # two runs made within minutes of each other.
 #
 #   tools/reference/compare_speed.sh [--method si] [--epochs 10] [--threads 1] [--pairs 3] [--seed 0]
-#                                    [--data DIR] [--psnn BIN] [--out FILE]
+#                                    [--data DIR] [--psnn BIN] [--python BIN] [--out FILE]
 #
 # --method: an ANN baseline (naive, ewc, si or jt: psnn runs ann-METHOD, PyTorch torch_baselines.py) or a
 # PSNN (psnn-naive or psnn-vcl: psnn runs that method, PyTorch torch_psnn.py). Times are training time
@@ -14,10 +14,12 @@
 # and --threads for PyTorch. Without --data the built-in benchmark (generator seed 0) is written once to a
 # temporary folder by psnn-cli gen-data; both sides read that folder. Prints one line per pair, the median
 # ratio (PyTorch time / psnn time: above 1 means psnn is faster) and the load average before and after.
-# Needs python3 with torch and numpy.
+# Needs a Python with torch and numpy: --python BIN (default: python3 on PATH). On Debian 12,
+# `apt-get install python3-torch libopenblas0-pthread` gives /usr/bin/python3 a CPU build of torch 1.13;
+# that build calls the system BLAS, so install OpenBLAS with it (the reference BLAS slows PyTorch down).
 set -euo pipefail
 
-method=si epochs=10 threads=1 pairs=3 seed=0 data="" out=""
+method=si epochs=10 threads=1 pairs=3 seed=0 data="" out="" python=python3
 here="$(cd "$(dirname "$0")" && pwd)"
 psnn="$here/../../target/release/psnn-cli"
 while [ $# -gt 0 ]; do
@@ -29,8 +31,9 @@ while [ $# -gt 0 ]; do
     --seed) seed="$2"; shift 2 ;;
     --data) data="$2"; shift 2 ;;
     --psnn) psnn="$2"; shift 2 ;;
+    --python) python="$2"; shift 2 ;;
     --out) out="$2"; shift 2 ;;
-    -h|--help) sed -n '2,18p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,19p' "$0"; exit 0 ;;
     *) echo "unknown argument: $1" >&2; exit 2 ;;
   esac
 done
@@ -40,13 +43,13 @@ case "$method" in
   *) echo "--method must be naive, ewc, si, jt, psnn-naive or psnn-vcl" >&2; exit 2 ;;
 esac
 [ -x "$psnn" ] || { echo "no psnn-cli at $psnn (cargo build --release -p psnn-cli, or --psnn BIN)" >&2; exit 2; }
-python3 -c "import torch, numpy" 2>/dev/null || { echo "python3 needs torch and numpy" >&2; exit 2; }
+"$python" -c "import torch, numpy" 2>/dev/null || { echo "$python needs torch and numpy (--python BIN)" >&2; exit 2; }
 
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 if [ -z "$data" ]; then
   data="$tmp/data"
-  "$psnn" gen-data --out "$data" --seed 0 >/dev/null
+  "$psnn" gen-data --out "$data" --data-seed 0 >/dev/null
 fi
 
 run_psnn() {
@@ -55,14 +58,14 @@ run_psnn() {
   sed -n 's/^total training time \([0-9.]*\) s$/\1/p' "$tmp/psnn.txt"
 }
 run_torch() {
-  python3 "$here/$torch_script" --data "$data" --methods "$method" --seeds "$seed" \
+  "$python" "$here/$torch_script" --data "$data" --methods "$method" --seeds "$seed" \
     --epochs "$epochs" --threads "$threads" >"$tmp/torch.txt"
   python3 -c 'import json, sys; print(round(sum(json.loads(open(sys.argv[1]).readline())["train_secs"]), 2))' \
     "$tmp/torch.txt"
 }
 
 echo "method $method, $epochs epochs per task, seed $seed, $threads thread(s), data $data"
-echo "psnn: $psnn; torch $(python3 -c 'import torch; print(torch.__version__, torch.backends.cpu.get_cpu_capability())')"
+echo "psnn: $psnn; torch $("$python" -c 'import torch; c = getattr(torch.backends.cpu, "get_cpu_capability", None); print(torch.__version__, c() if c else "")')"
 echo "before: $(uptime)"
 ratios=()
 for i in $(seq 1 "$pairs"); do
