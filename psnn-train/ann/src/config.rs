@@ -31,7 +31,8 @@ pub struct AnnConfig {
     /// SI: the path integral ω takes the gradient of the total loss, surrogate penalty included
     /// (van de Ven's implementation), instead of the task loss alone (Zenke et al.).
     pub si_path_total: bool,
-    /// LwF weight α of the distillation term.
+    /// LwF weight α of the distillation term (3 with T = 4: best on the validation carve-outs of two
+    /// generators, `psnn-train/ann/README.md`).
     pub lwf_alpha: f32,
     /// LwF distillation temperature.
     pub lwf_temperature: f32,
@@ -39,7 +40,8 @@ pub struct AnnConfig {
     pub vcl_train_samples: usize,
     /// VCL: Monte-Carlo weight samples averaged at prediction.
     pub vcl_test_samples: usize,
-    /// VCL: initial log-variance of every posterior weight.
+    /// VCL: initial log-variance of every posterior weight (−9: best on the validation carve-outs of two
+    /// generators).
     pub vcl_logvar_init: f32,
     /// VCL: variance of the N(0, σ²) prior of the first task and of every new head.
     pub vcl_prior_var: f32,
@@ -59,11 +61,11 @@ impl Default for AnnConfig {
             si_c: 10.0,
             si_xi: 0.1,
             si_path_total: false,
-            lwf_alpha: 0.3,
-            lwf_temperature: 2.0,
+            lwf_alpha: 3.0,
+            lwf_temperature: 4.0,
             vcl_train_samples: 1,
             vcl_test_samples: 10,
-            vcl_logvar_init: -8.0,
+            vcl_logvar_init: -9.0,
             vcl_prior_var: 1.0,
         }
     }
