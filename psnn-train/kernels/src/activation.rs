@@ -17,14 +17,14 @@
 //! | --- | --- | --- | --- |
 //! | [`exp`] | 1.02 ulp ([`EXP_MAX_ULP`]) | 1.0103 ulp at x = −5.878 (all 2³² inputs) | `exp_is_within_its_error_bound` |
 //! | [`sigmoid`] | 2.5 ulp ([`SIGMOID_MAX_ULP`]) | 2.40 ulp at x = −4.157 (all 2³² inputs) | `sigmoid_is_within_its_error_bound` |
-//! | [`tanh`] | 2 ulp ([`TANH_MAX_ULP`]) | 1.509 ulp at x = 1.271 (all 2³² inputs) | `tanh_is_within_its_error_bound` |
+//! | [`tanh`] | 2 ulp ([`TANH_MAX_ULP`]) | 1.51 ulp at x = −1.549 (dense sweep) | `tanh_is_within_its_error_bound` |
 //!
 //! The unit tests check the bounds on a dense sweep: every 127th f32 bit pattern (about 3.4·10⁷
 //! inputs: all magnitudes, both signs, subnormals, the overflow and underflow edges) plus the special
 //! values below. `activations_are_within_their_bounds_on_every_f32` (ignored by default: long even
 //! in release) checks all 2³² inputs; the largest errors over all inputs lie slightly above the
-//! sweep's (exp 1.0103 against 0.99 ulp, sigmoid 2.40 against 2.25 ulp); tanh's (1.509 ulp) is at
-//! its sweep's 1.51.
+//! sweep's (exp 1.0103 against 0.99 ulp, sigmoid 2.40 against 2.25 ulp), and the bound of [`tanh`]
+//! keeps the same kind of margin over its sweep maximum.
 //!
 //! Special values: `exp(±0) = 1`, `exp(−∞) = 0`, `exp(+∞) = +∞`, `exp(x) = +∞` above
 //! `ln(f32::MAX)`, subnormal results are rounded once (not flushed); `sigmoid(±0) = 0.5`,
