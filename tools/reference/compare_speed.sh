@@ -65,7 +65,7 @@ run_torch() {
 }
 
 echo "method $method, $epochs epochs per task, seed $seed, $threads thread(s), data $data"
-echo "psnn: $psnn; torch $("$python" -c 'import torch; c = getattr(torch.backends.cpu, "get_cpu_capability", None); print(torch.__version__, c() if c else "")')"
+echo "psnn: $psnn; torch $("$python" -c 'import torch; c = getattr(getattr(torch.backends, "cpu", None), "get_cpu_capability", None); print(torch.__version__, c() if c else "")')"
 echo "before: $(uptime)"
 ratios=()
 for i in $(seq 1 "$pairs"); do
