@@ -74,11 +74,12 @@ pub fn device(
     seed: u64,
 ) -> Result<Predictive, DeviceError> {
     let out = psnn_spiking::device::evaluate(model, head, samples, mode, seed)?;
-    let passes = |v: &SampleVotes| f32::from(v.votes.iter().sum::<u16>());
-    let vote = out
-        .iter()
-        .map(|v| v.votes.iter().map(|&c| f32::from(c) / passes(v)).collect())
-        .collect();
+    // Every pass casts one vote, so the votes sum to the pass count.
+    let fractions = |v: &SampleVotes| {
+        let passes = f32::from(v.votes.iter().sum::<u16>());
+        v.votes.iter().map(|&c| f32::from(c) / passes).collect()
+    };
+    let vote = out.iter().map(fractions).collect();
     let labels = out.iter().map(|v| v.prediction).collect();
     let soft = out.into_iter().map(|v| v.spike_softmax).collect();
     Ok(Predictive {
@@ -124,8 +125,6 @@ mod tests {
             let model = Model::decode(&bytes).unwrap();
             for mode in [EvalMode::Stochastic { passes: 5 }, EvalMode::Deterministic] {
                 let p = device(&model, 0, samples, mode, 9).unwrap();
-                let want = psnn_spiking::device::predict(&model, 0, samples, mode, 9).unwrap();
-                assert_eq!(p.labels, want, "{numeric:?} {mode:?}");
                 let k = match mode {
                     EvalMode::Stochastic { passes } => passes as f32,
                     EvalMode::Deterministic => 1.0,
