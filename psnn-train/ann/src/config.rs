@@ -24,7 +24,8 @@ pub struct AnnConfig {
     pub ewc_lambda: f32,
     /// EWC: training samples of a task used to estimate its Fisher (0 = all).
     pub ewc_fisher_samples: usize,
-    /// SI strength c in `c · Σ_i Ω_i (θ_i − θ*_i)²`.
+    /// SI strength c in `c · Σ_i Ω_i (θ_i − θ*_i)²` (100: the highest mean validation ACC over two
+    /// generators among c = 10 … 1000; see the crate README, "Wider search").
     pub si_c: f32,
     /// SI damping ξ in `Ω += ω / (Δθ² + ξ)`.
     pub si_xi: f32,
@@ -58,7 +59,7 @@ impl Default for AnnConfig {
             fc_relu: true,
             ewc_lambda: 1000.0,
             ewc_fisher_samples: 0,
-            si_c: 10.0,
+            si_c: 100.0,
             si_xi: 0.1,
             si_path_total: false,
             lwf_alpha: 3.0,
