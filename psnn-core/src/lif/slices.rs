@@ -9,6 +9,10 @@
 use super::f32math::{exp_in_range, sqrt_normal};
 
 /// `out[i] = escape_sigma(base_sigma, var_sums[i], sigma_floor)` (the shorter slice sets the length).
+///
+/// Inlined, so that a caller compiled for a wider vector unit (the trainer's AVX2 forward pass)
+/// vectorises it at that width; the lanes compute the same IEEE operations, so the bits are the same.
+#[inline]
 pub fn escape_sigmas(base_sigma: f32, var_sums: &[f32], sigma_floor: f32, out: &mut [f32]) {
     let b2 = base_sigma * base_sigma;
     let mut edge = false;
@@ -29,6 +33,8 @@ pub fn escape_sigmas(base_sigma: f32, var_sums: &[f32], sigma_floor: f32, out: &
 }
 
 /// `out[i] = firing_probability(u[i], v_th, sigma[i])` (the shortest slice sets the length).
+/// Inlined for the same reason as [`escape_sigmas`].
+#[inline]
 pub fn firing_probabilities(u: &[f32], v_th: f32, sigma: &[f32], out: &mut [f32]) {
     let mut edge = false;
     for ((o, &u), &s) in out.iter_mut().zip(u).zip(sigma) {

@@ -134,6 +134,7 @@ fn input_grad(
 /// (it does not depend on the inputs' gradients); (2) weight gradients, event-driven over the active
 /// inputs only; (3) input gradients as one matrix product (sgemm) per weight buffer.
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 fn layer_backward(
     layer: &Layer,
     tape: &LayerTape,
@@ -274,7 +275,87 @@ pub fn sample_gradient(
 #[allow(clippy::too_many_arguments)]
 /// Add the gradient of one sample (forward pass in `fwd`, through head `head`) to `trunk` and
 /// `head_grad` (shaped like the trunk layers and the head); returns the sample's cross-entropy.
+///
+/// Compiled for the widest vector unit the CPU has, bit-identical to the baseline build, as
+/// [`super::forward::run`] is.
 pub fn add_sample_gradient(
+    net: &Network,
+    head: usize,
+    label: usize,
+    spikes: &SpikeTrain,
+    fwd: &Forward,
+    cfg: &PsnnConfig,
+    trunk: &mut [LayerGrad],
+    head_grad: &mut LayerGrad,
+    s: &mut Backward,
+) -> f32 {
+    pulp::Arch::new().dispatch(SampleBackward {
+        net,
+        head,
+        label,
+        spikes,
+        fwd,
+        cfg,
+        trunk,
+        head_grad,
+        s,
+    })
+}
+
+/// The arguments of [`add_sample_gradient`], as the operation `pulp` compiles for each instruction
+/// set.
+struct SampleBackward<'a> {
+    net: &'a Network,
+    head: usize,
+    label: usize,
+    spikes: &'a SpikeTrain,
+    fwd: &'a Forward,
+    cfg: &'a PsnnConfig,
+    trunk: &'a mut [LayerGrad],
+    head_grad: &'a mut LayerGrad,
+    s: &'a mut Backward,
+}
+
+impl pulp::WithSimd for SampleBackward<'_> {
+    type Output = f32;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> f32 {
+        let b = self;
+        add_sample_gradient_with(
+            b.net,
+            b.head,
+            b.label,
+            b.spikes,
+            b.fwd,
+            b.cfg,
+            b.trunk,
+            b.head_grad,
+            b.s,
+        )
+    }
+}
+
+/// [`add_sample_gradient`] on the baseline instruction set only: the reference of its test.
+#[cfg(test)]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn add_sample_gradient_baseline(
+    net: &Network,
+    head: usize,
+    label: usize,
+    spikes: &SpikeTrain,
+    fwd: &Forward,
+    cfg: &PsnnConfig,
+    trunk: &mut [LayerGrad],
+    head_grad: &mut LayerGrad,
+    s: &mut Backward,
+) -> f32 {
+    add_sample_gradient_with(net, head, label, spikes, fwd, cfg, trunk, head_grad, s)
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn add_sample_gradient_with(
     net: &Network,
     head: usize,
     label: usize,

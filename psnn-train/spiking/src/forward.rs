@@ -88,7 +88,7 @@ impl Forward {
 }
 
 /// Accumulate `rows[j]` for the active `j` into `acc` (length `n`), ascending `j`.
-#[inline]
+#[inline(always)]
 fn accumulate(acc: &mut [f32], rows: &[f32], active: &[u16]) {
     let n = acc.len();
     acc.fill(0.0);
@@ -101,6 +101,7 @@ fn accumulate(acc: &mut [f32], rows: &[f32], active: &[u16]) {
 }
 
 /// One timestep of one layer. `rng = None` is the deterministic rule `u ≥ V_th` (draws nothing).
+#[inline(always)]
 fn step<R: rand::Rng + Clone>(
     layer: &Layer,
     p: &NeuronParams,
@@ -192,7 +193,62 @@ fn step<R: rand::Rng + Clone>(
 
 /// Run `spikes` through the trunk and head `head`; tapes land in `fwd.tapes` (trunk layers, then the
 /// head). `rng = None` runs the deterministic rule.
+///
+/// The whole pass is compiled for the widest vector unit the CPU has (`pulp` dispatch: AVX-512 or
+/// AVX2 on x86-64, baseline otherwise): the per-neuron passes and the row accumulations vectorise at
+/// that width. Every lane does the same IEEE operations in the same order as the scalar code, so the
+/// tapes are bit-identical on every CPU (tested against the baseline build of the same pass).
 pub fn run<R: rand::Rng + Clone>(
+    net: &Network,
+    head: usize,
+    spikes: &SpikeTrain,
+    rng: Option<&mut R>,
+    fwd: &mut Forward,
+) {
+    pulp::Arch::new().dispatch(Pass {
+        net,
+        head,
+        spikes,
+        rng,
+        fwd,
+    });
+}
+
+/// The arguments of [`run`], as the operation `pulp` compiles for each instruction set.
+struct Pass<'a, R> {
+    net: &'a Network,
+    head: usize,
+    spikes: &'a SpikeTrain,
+    rng: Option<&'a mut R>,
+    fwd: &'a mut Forward,
+}
+
+impl<R: rand::Rng + Clone> pulp::WithSimd for Pass<'_, R> {
+    type Output = ();
+
+    // Inlined (with everything it calls) into pulp's target-feature function: that is what makes
+    // the loops vectorise at the wider width.
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        run_with(self.net, self.head, self.spikes, self.rng, self.fwd);
+    }
+}
+
+/// [`run`] on the baseline instruction set only (no dispatch): the reference its dispatched build is
+/// tested against.
+#[cfg(test)]
+pub(crate) fn run_baseline<R: rand::Rng + Clone>(
+    net: &Network,
+    head: usize,
+    spikes: &SpikeTrain,
+    rng: Option<&mut R>,
+    fwd: &mut Forward,
+) {
+    run_with(net, head, spikes, rng, fwd);
+}
+
+#[inline(always)]
+fn run_with<R: rand::Rng + Clone>(
     net: &Network,
     head: usize,
     spikes: &SpikeTrain,
