@@ -403,3 +403,102 @@ fn add_sample_gradient_with(
     s.g_in = g_in;
     loss
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::forward::{run, run_baseline};
+    use crate::{sample_rng, Network, PsnnConfig};
+    use psnn_data::synthetic::{generate, SyntheticConfig};
+
+    fn bits(v: &[f32]) -> Vec<u32> {
+        v.iter().map(|x| x.to_bits()).collect()
+    }
+
+    fn same_tapes(a: &Forward, b: &Forward) -> bool {
+        a.tapes.len() == b.tapes.len()
+            && a.tapes.iter().zip(&b.tapes).all(|(x, y)| {
+                let n = x.n * x.steps;
+                x.steps == y.steps
+                    && x.o[..n] == y.o[..n]
+                    && bits(&x.u[..n]) == bits(&y.u[..n])
+                    && bits(&x.rho[..n]) == bits(&y.rho[..n])
+                    && bits(&x.sigma[..n]) == bits(&y.sigma[..n])
+            })
+    }
+
+    fn grad_bits(g: &LayerGrad) -> (Vec<u32>, Option<Vec<u32>>) {
+        (bits(&g.mu), g.var.as_deref().map(bits))
+    }
+
+    /// The dispatched forward pass and backward pass (AVX2 / AVX-512 where the CPU has them) give
+    /// exactly the baseline build's tapes, losses and gradients, with and without weight variances,
+    /// stochastic and deterministic. On a CPU without those units both sides are the baseline build.
+    #[test]
+    fn the_vector_builds_equal_the_baseline_build_bit_for_bit() {
+        let bench = generate(&SyntheticConfig {
+            per_class: Some(2),
+            n_steps: 60,
+            ..SyntheticConfig::default()
+        });
+        let cfg = PsnnConfig::default();
+        let samples = &bench.tasks[0].train[..8];
+        let mut spiked = 0usize;
+        let mut nonzero = 0usize;
+        for logvar in [None, Some(-4.0)] {
+            let mut net = Network::new(cfg.neuron(), 156, &[48, 40], 2.5, logvar, 7);
+            net.add_head(20, 2.5, logvar, 7);
+            for (k, s) in samples.iter().enumerate() {
+                for stochastic in [true, false] {
+                    let (mut fa, mut fb) = (Forward::default(), Forward::default());
+                    let (mut ra, mut rb) = (sample_rng(k as u64), sample_rng(k as u64));
+                    run(&net, 0, &s.spikes, stochastic.then_some(&mut ra), &mut fa);
+                    run_baseline(&net, 0, &s.spikes, stochastic.then_some(&mut rb), &mut fb);
+                    assert!(same_tapes(&fa, &fb), "sample {k} {logvar:?} {stochastic}");
+                    spiked += fa
+                        .tapes
+                        .iter()
+                        .map(|t| t.o.iter().filter(|&&o| o != 0).count())
+                        .sum::<usize>();
+                    let grads = |f: &Forward, base: bool| {
+                        let mut trunk: Vec<LayerGrad> =
+                            net.trunk.iter().map(LayerGrad::zeros_like).collect();
+                        let mut head = LayerGrad::zeros_like(&net.heads[0]);
+                        let mut scratch = Backward::default();
+                        let label = s.label as usize;
+                        let backward = if base {
+                            add_sample_gradient_baseline
+                        } else {
+                            add_sample_gradient
+                        };
+                        let loss = backward(
+                            &net,
+                            0,
+                            label,
+                            &s.spikes,
+                            f,
+                            &cfg,
+                            &mut trunk,
+                            &mut head,
+                            &mut scratch,
+                        );
+                        let mut all: Vec<_> = trunk.iter().map(grad_bits).collect();
+                        all.push(grad_bits(&head));
+                        (loss.to_bits(), all)
+                    };
+                    let (a, b) = (grads(&fa, false), grads(&fb, true));
+                    assert_eq!(a, b, "gradients of sample {k} {logvar:?} {stochastic}");
+                    nonzero +=
+                        a.1.iter()
+                            .map(|(m, _)| m.iter().filter(|&&x| x != 0).count())
+                            .sum::<usize>();
+                }
+            }
+        }
+        // The comparison is of real activity and real gradients, not of zeros.
+        assert!(
+            spiked > 1000 && nonzero > 1000,
+            "{spiked} spikes, {nonzero} gradients"
+        );
+    }
+}
