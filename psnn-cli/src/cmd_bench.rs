@@ -44,11 +44,8 @@ pub fn run(a: &BenchCmd) -> Result<(), String> {
     }
     let cfg = a.train.method_config();
     let mut l = registry::build(a.method, &cfg, a.seed.seed);
-    let threads = std::env::var("RAYON_NUM_THREADS").ok().unwrap_or_else(|| {
-        std::thread::available_parallelism()
-            .map_or(1, |n| n.get())
-            .to_string()
-    });
+    // The pool the training runs on (`--threads`, else `RAYON_NUM_THREADS`, else one per core).
+    let threads = rayon::current_num_threads();
     println!("data: {}", bench.source);
     println!(
         "method {} seed {} epochs {} batch {} threads {threads}",
