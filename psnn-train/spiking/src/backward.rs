@@ -321,38 +321,23 @@ impl pulp::WithSimd for SampleBackward<'_> {
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _simd: S) -> f32 {
-        let b = self;
-        add_sample_gradient_with(
-            b.net,
-            b.head,
-            b.label,
-            b.spikes,
-            b.fwd,
-            b.cfg,
-            b.trunk,
-            b.head_grad,
-            b.s,
-        )
+        let SampleBackward {
+            net,
+            head,
+            label,
+            spikes,
+            fwd,
+            cfg,
+            trunk,
+            head_grad,
+            s,
+        } = self;
+        add_sample_gradient_with(net, head, label, spikes, fwd, cfg, trunk, head_grad, s)
     }
 }
 
-/// [`add_sample_gradient`] on the baseline instruction set only: the reference of its test.
-#[cfg(test)]
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn add_sample_gradient_baseline(
-    net: &Network,
-    head: usize,
-    label: usize,
-    spikes: &SpikeTrain,
-    fwd: &Forward,
-    cfg: &PsnnConfig,
-    trunk: &mut [LayerGrad],
-    head_grad: &mut LayerGrad,
-    s: &mut Backward,
-) -> f32 {
-    add_sample_gradient_with(net, head, label, spikes, fwd, cfg, trunk, head_grad, s)
-}
-
+/// The backward pass itself, compiled for the instruction set of its caller (the tests call it
+/// directly as the baseline build).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn add_sample_gradient_with(
@@ -407,7 +392,7 @@ fn add_sample_gradient_with(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::forward::{run, run_baseline};
+    use crate::forward::{run, run_with};
     use crate::{sample_rng, Network, PsnnConfig};
     use psnn_data::synthetic::{generate, SyntheticConfig};
 
@@ -453,7 +438,7 @@ mod tests {
                     let (mut fa, mut fb) = (Forward::default(), Forward::default());
                     let (mut ra, mut rb) = (sample_rng(k as u64), sample_rng(k as u64));
                     run(&net, 0, &s.spikes, stochastic.then_some(&mut ra), &mut fa);
-                    run_baseline(&net, 0, &s.spikes, stochastic.then_some(&mut rb), &mut fb);
+                    run_with(&net, 0, &s.spikes, stochastic.then_some(&mut rb), &mut fb);
                     assert!(same_tapes(&fa, &fb), "sample {k} {logvar:?} {stochastic}");
                     spiked += fa
                         .tapes
@@ -467,7 +452,7 @@ mod tests {
                         let mut scratch = Backward::default();
                         let label = s.label as usize;
                         let backward = if base {
-                            add_sample_gradient_baseline
+                            add_sample_gradient_with
                         } else {
                             add_sample_gradient
                         };

@@ -234,21 +234,10 @@ impl<R: rand::Rng + Clone> pulp::WithSimd for Pass<'_, R> {
     }
 }
 
-/// [`run`] on the baseline instruction set only (no dispatch): the reference its dispatched build is
-/// tested against.
-#[cfg(test)]
-pub(crate) fn run_baseline<R: rand::Rng + Clone>(
-    net: &Network,
-    head: usize,
-    spikes: &SpikeTrain,
-    rng: Option<&mut R>,
-    fwd: &mut Forward,
-) {
-    run_with(net, head, spikes, rng, fwd);
-}
-
+/// The pass itself, compiled for the instruction set of its caller: [`run`] dispatches it, and the
+/// tests call it directly as the baseline build.
 #[inline(always)]
-fn run_with<R: rand::Rng + Clone>(
+pub(crate) fn run_with<R: rand::Rng + Clone>(
     net: &Network,
     head: usize,
     spikes: &SpikeTrain,
