@@ -12,6 +12,7 @@
 use super::config::PsnnConfig;
 use super::forward::{ActiveSource, Forward, LayerTape};
 use super::network::{Layer, Network};
+use super::rows::add_rows;
 use psnn_data::SpikeTrain;
 use psnn_kernels::gemm::{gemm, Op};
 
@@ -82,6 +83,10 @@ pub struct Backward {
     gs: Vec<f32>,
     carry: Vec<f32>,
     live: Vec<usize>,
+    /// Live (step, input) events sorted by input: input j's steps are `times[first[j]..first[j+1]]`.
+    first: Vec<u32>,
+    times: Vec<u32>,
+    fill: Vec<u32>,
 }
 
 /// Cross-entropy of `softmax(λ·counts)` against `label`, and ∂loss/∂count.
@@ -206,18 +211,43 @@ fn layer_backward(
         }
     }
     s.live.reverse();
+    // Weight gradients: row j gets the sum of `∂L/∂I(t)` over the live steps at which input j was
+    // active. The (step, input) events are sorted by input (a counting sort that keeps ascending t),
+    // so each gradient row is read and written once and its steps are added in ascending t: the same
+    // additions in the same order as visiting the steps one by one.
+    s.first.clear();
+    s.first.resize(n_in + 1, 0);
     for &t in &s.live {
-        let gu = &s.gu[t * n..t * n + n];
         for &j in input.active_at(t) {
-            let r = j as usize * n..j as usize * n + n;
-            for (g, &x) in grad.mu[r.clone()].iter_mut().zip(gu) {
-                *g += x;
-            }
-            if let Some(gv) = &mut grad.var {
-                for (g, &x) in gv[r].iter_mut().zip(&s.gs[t * n..t * n + n]) {
-                    *g += x;
-                }
-            }
+            s.first[j as usize + 1] += 1;
+        }
+    }
+    for j in 0..n_in {
+        s.first[j + 1] += s.first[j];
+    }
+    s.times.resize(s.first[n_in] as usize, 0);
+    s.fill.clear();
+    s.fill.extend_from_slice(&s.first[..n_in]);
+    for &t in &s.live {
+        for &j in input.active_at(t) {
+            let at = &mut s.fill[j as usize];
+            s.times[*at as usize] = t as u32;
+            *at += 1;
+        }
+    }
+    for j in 0..n_in {
+        let times = &s.times[s.first[j] as usize..s.first[j + 1] as usize];
+        if times.is_empty() {
+            continue;
+        }
+        let r = j * n..j * n + n;
+        add_rows(
+            &mut grad.mu[r.clone()],
+            &s.gu,
+            times.iter().map(|&t| t as usize * n),
+        );
+        if let Some(gv) = &mut grad.var {
+            add_rows(&mut gv[r], &s.gs, times.iter().map(|&t| t as usize * n));
         }
     }
     if let Some(gi) = g_in {

@@ -10,6 +10,7 @@ use psnn_core::lif;
 
 use super::config::NeuronParams;
 use super::network::{Layer, Network};
+use super::rows::add_rows;
 use psnn_data::SpikeTrain;
 
 /// Anything that lists the active inputs of a layer per timestep.
@@ -75,8 +76,15 @@ impl ActiveSource for LayerTape {
 pub struct Forward {
     /// Tapes of the trunk layers then the head.
     pub tapes: Vec<LayerTape>,
+    scratch: StepScratch,
+}
+
+/// Per-step buffers of [`step`]: the summed input currents and variances, and the step's draws.
+#[derive(Clone, Debug, Default)]
+struct StepScratch {
     acc: Vec<f32>,
     vacc: Vec<f32>,
+    draws: Vec<u32>,
 }
 
 impl Forward {
@@ -87,15 +95,33 @@ impl Forward {
     }
 }
 
-/// Accumulate `rows[j]` for the active `j` into `acc` (length `n`), ascending `j`.
+/// Accumulate `rows[j]` for the active `j` into `acc` (length `n`), ascending `j`, starting from 0.
 #[inline(always)]
 fn accumulate(acc: &mut [f32], rows: &[f32], active: &[u16]) {
     let n = acc.len();
     acc.fill(0.0);
-    for &j in active {
-        let row = &rows[j as usize * n..j as usize * n + n];
-        for (a, &w) in acc.iter_mut().zip(row) {
-            *a += w;
+    add_rows(acc, rows, active.iter().map(|&j| j as usize * n));
+}
+
+/// Append the indices of the spikes in `o` (0/1 per neuron) to `list`, ascending. Spikes are sparse
+/// (a few per cent): eight neurons are tested at once as one word, and only a non-zero word is
+/// taken apart.
+#[inline(always)]
+fn push_spikes(o: &[u8], list: &mut Vec<u16>) {
+    let mut chunks = o.chunks_exact(8);
+    let mut base = 0usize;
+    for c in &mut chunks {
+        let mut w = u64::from_le_bytes(c.try_into().expect("8 bytes"));
+        while w != 0 {
+            let b = w.trailing_zeros() as usize / 8;
+            list.push((base + b) as u16);
+            w &= w - 1;
+        }
+        base += 8;
+    }
+    for (i, &s) in chunks.remainder().iter().enumerate() {
+        if s != 0 {
+            list.push((base + i) as u16);
         }
     }
 }
@@ -107,10 +133,10 @@ fn step<R: rand::Rng + Clone>(
     p: &NeuronParams,
     input: &[u16],
     tape: &mut LayerTape,
-    acc: &mut Vec<f32>,
-    vacc: &mut Vec<f32>,
+    scratch: &mut StepScratch,
     rng: &mut Option<&mut R>,
 ) {
+    let StepScratch { acc, vacc, draws } = scratch;
     let n = layer.n_out;
     acc.resize(n, 0.0);
     accumulate(acc, &layer.mu, input);
@@ -143,50 +169,43 @@ fn step<R: rand::Rng + Clone>(
     } else {
         sigma_cur.fill(const_sigma);
     }
+    let acc = &acc[..n];
     if t == 0 {
-        for (u, &a) in u_cur.iter_mut().zip(&acc[..n]) {
+        for (u, &a) in u_cur.iter_mut().zip(acc) {
             *u = lif::membrane(0.0, false, p.tau, a);
         }
     } else {
-        for (((u, &a), &up), &op) in u_cur
-            .iter_mut()
-            .zip(&acc[..n])
-            .zip(&u_prev[..n])
-            .zip(&o_prev[..n])
-        {
-            *u = lif::membrane(up, op != 0, p.tau, a);
+        // τ in a local and slices of one length: with `p.tau` read through the reference inside
+        // the loop, the compiler kept a scalar, branching loop; this form vectorises (the reset is
+        // a lane select).
+        let tau = p.tau;
+        let (u_prev, o_prev) = (&u_prev[..n], &o_prev[..n]);
+        for i in 0..n {
+            u_cur[i] = lif::membrane(u_prev[i], o_prev[i] != 0, tau, acc[i]);
         }
     }
     lif::firing_probabilities(u_cur, p.v_th, sigma_cur, rho_cur);
-    // The spike list is written branch-free (every index stored, the end advanced by the spike):
-    // spikes are unpredictable, and a mispredicted push per neuron cost more than the draw.
-    let start = tape.idx.len();
-    tape.idx.resize(start + n, 0);
-    let list = &mut tape.idx[start..];
-    let mut end = 0usize;
     match rng {
         Some(r) => {
-            // A local copy keeps the generator's state in registers (through `&mut` it is stored
-            // back to memory after every draw, aliasing the output slices).
+            // The draws first, in neuron order (the serial part: a local copy keeps the generator's
+            // state in registers), then the comparisons, which vectorise.
+            draws.resize(n, 0);
             let mut local = (**r).clone();
-            for (i, (o, &rho)) in o_cur.iter_mut().zip(&*rho_cur).enumerate() {
-                let spike = lif::bernoulli_spike(rho, local.next_u32());
-                *o = spike as u8;
-                list[end] = i as u16;
-                end += spike as usize;
+            for d in draws.iter_mut() {
+                *d = local.next_u32();
             }
             **r = local;
+            for ((o, &rho), &d) in o_cur.iter_mut().zip(&*rho_cur).zip(&draws[..n]) {
+                *o = lif::bernoulli_spike(rho, d) as u8;
+            }
         }
         None => {
-            for (i, (o, &u)) in o_cur.iter_mut().zip(&*u_cur).enumerate() {
-                let spike = lif::deterministic_spike(u, p.v_th);
-                *o = spike as u8;
-                list[end] = i as u16;
-                end += spike as usize;
+            for (o, &u) in o_cur.iter_mut().zip(&*u_cur) {
+                *o = lif::deterministic_spike(u, p.v_th) as u8;
             }
         }
     }
-    tape.idx.truncate(start + end);
+    push_spikes(o_cur, &mut tape.idx);
     tape.offsets.push(tape.idx.len() as u32);
     tape.steps += 1;
 }
@@ -257,15 +276,14 @@ pub(crate) fn run_with<R: rand::Rng + Clone>(
     for k in 0..n_layers {
         fwd.tapes[k].reset(layer(k).n_out, steps);
     }
-    let Forward { tapes, acc, vacc } = fwd;
+    let Forward { tapes, scratch } = fwd;
     for t in 0..steps {
         step(
             layer(0),
             &net.neuron,
             spikes.active(t),
             &mut tapes[0],
-            acc,
-            vacc,
+            scratch,
             &mut rng,
         );
         for k in 1..n_layers {
@@ -276,8 +294,7 @@ pub(crate) fn run_with<R: rand::Rng + Clone>(
                 &net.neuron,
                 input,
                 &mut upper[0],
-                acc,
-                vacc,
+                scratch,
                 &mut rng,
             );
         }

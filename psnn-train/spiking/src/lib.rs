@@ -26,6 +26,7 @@ pub mod laplace;
 pub mod learner;
 pub mod network;
 pub mod posterior;
+mod rows;
 pub mod trainer;
 
 pub use config::{EvalMode, PsnnConfig};
