@@ -6,8 +6,9 @@
 
 /// Neurons whose partial sums one pass keeps in registers (four AVX2 vectors).
 const WIDE: usize = 32;
-/// The block for what is left (one AVX2 vector).
+/// The blocks for what is left (one AVX2 vector, one SSE vector): the heads are 2 to 36 wide.
 const NARROW: usize = 8;
+const QUARTER: usize = 4;
 
 /// `dst[i] += Σ_k src[s_k + i]` for every start `s_k` of `starts`, the additions of each element in
 /// the order of `starts`.
@@ -22,6 +23,7 @@ where
 {
     let mut done = add_blocks::<WIDE, I>(dst, 0, src, starts.clone());
     done = add_blocks::<NARROW, I>(dst, done, src, starts.clone());
+    done = add_blocks::<QUARTER, I>(dst, done, src, starts.clone());
     let rest = &mut dst[done..];
     let len = rest.len();
     for s in starts {
@@ -71,7 +73,7 @@ mod tests {
         let mut rng = rand::rngs::StdRng::seed_from_u64(3);
         // Widths that exercise every path: below one narrow block, narrow blocks only, a wide block
         // plus narrow blocks plus a tail, and the network's 128.
-        for n in [1usize, 7, 8, 20, 36, 45, 128, 156] {
+        for n in [1usize, 2, 7, 8, 12, 20, 36, 45, 128, 156] {
             for n_rows in [0usize, 1, 2, 5, 17] {
                 let rows = 40;
                 // Values of mixed magnitude and sign, so the order of the additions shows in the bits.
