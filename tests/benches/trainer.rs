@@ -1,8 +1,9 @@
-//! PSNN trainer cost per training sample: the stochastic forward pass (with its BPTT tape) and the
-//! backward pass of one 150-step recording through the paper's 156→128→128→20 PSNN-VCL network, on
-//! the built-in synthetic benchmark's Container task. Criterion's throughput is samples/s. The
+//! PSNN trainer cost per training sample: the stochastic forward pass (with its BPTT tape) alone,
+//! and followed by the backward pass, of one 150-step recording through the paper's 156→128→128→20
+//! PSNN-VCL network (fresh weights and variances; μ gradients only, as the shipped PSNN-VCL trains),
+//! on the built-in synthetic benchmark's Container task. Criterion's throughput is samples/s. The
 //! spikes per sample of every layer are printed first: the forward pass is event-driven (its row sums
-//! follow the spike count), the backward pass is dominated by two dense products per layer
+//! follow the spike count); the backward pass is dominated by two dense products per layer
 //! (`∂L/∂I·μᵀ` and `∂L/∂S·σ²ᵀ`, 5.7 M multiply-adds per sample).
 //!
 //! Run: `cargo bench -p psnn-tests --bench trainer`
@@ -65,28 +66,28 @@ fn benches(c: &mut Criterion) {
             }
         })
     });
-    // The backward pass of each sample needs that sample's tape: forward once, keep the tapes.
-    let tapes: Vec<Forward> = samples
-        .iter()
-        .enumerate()
-        .map(|(k, s)| {
-            let mut f = Forward::default();
-            run(&net, 0, &s.spikes, Some(&mut sample_rng(k as u64)), &mut f);
-            f
-        })
-        .collect();
+    // As the trainer runs it: each sample's backward pass right after its forward pass, on the same
+    // tape (kept in cache). The backward pass's cost is this one's minus `forward`.
     let mut bwd = Backward::default();
-    let mut trunk: Vec<LayerGrad> = net.trunk.iter().map(LayerGrad::zeros_like).collect();
-    let mut head = LayerGrad::zeros_like(&net.heads[0]);
-    g.bench_function("backward", |b| {
+    // The shipped PSNN-VCL holds its variances during a task: no σ² weight gradient is kept (BPTT
+    // still runs the σ path, which the means' input gradients need).
+    let no_var = |l| LayerGrad {
+        var: None,
+        ..LayerGrad::zeros_like(l)
+    };
+    let mut trunk: Vec<LayerGrad> = net.trunk.iter().map(no_var).collect();
+    let mut head = no_var(&net.heads[0]);
+    g.bench_function("forward_backward", |b| {
         b.iter(|| {
-            for (s, f) in samples.iter().zip(&tapes) {
+            for (k, s) in samples.iter().enumerate() {
+                let mut rng = sample_rng(k as u64);
+                run(&net, 0, black_box(&s.spikes), Some(&mut rng), &mut fwd);
                 black_box(add_sample_gradient(
                     &net,
                     0,
                     s.label as usize,
                     &s.spikes,
-                    f,
+                    &fwd,
                     &cfg,
                     &mut trunk,
                     &mut head,
