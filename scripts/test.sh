@@ -45,6 +45,6 @@ echo "== firmware under qemu-system-arm: bit-identical to host psnn-core (M4F f3
 # `--workspace`, as in the host tests above, so that their build can be reused.
 cargo test --workspace --test firmware_qemu -- --ignored
 
-# The criterion bench (tests/benches/core.rs) is type-checked by clippy --all-targets above;
-# run it with: cargo bench -p psnn-tests --bench core
+# The criterion benches (tests/benches/core.rs, trainer.rs) are type-checked by clippy --all-targets
+# above; run them with: cargo bench -p psnn-tests --bench core (or --bench trainer)
 echo "all checks passed"
