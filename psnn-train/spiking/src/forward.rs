@@ -317,3 +317,26 @@ pub fn counts<R: rand::Rng + Clone>(
 pub fn argmax(counts: &[u32]) -> u16 {
     psnn_cl::learner::argmax(counts)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::push_spikes;
+    use rand::{RngExt, SeedableRng};
+
+    #[test]
+    fn spike_lists_name_exactly_the_spiking_neurons_in_order() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+        // Lengths around the 8-neuron words (the heads are 2, 20 and 36 wide), and densities from
+        // silent to every neuron firing.
+        for n in [0usize, 1, 2, 7, 8, 9, 20, 36, 128, 131] {
+            for density in [0.0f64, 0.03, 0.3, 1.0] {
+                let o: Vec<u8> = (0..n).map(|_| rng.random_bool(density) as u8).collect();
+                let want: Vec<u16> = (0..n as u16).filter(|&i| o[i as usize] == 1).collect();
+                let mut list = vec![7u16];
+                push_spikes(&o, &mut list);
+                assert_eq!(list[0], 7, "appends, keeps what was there");
+                assert_eq!(&list[1..], &want[..], "n {n}, density {density}");
+            }
+        }
+    }
+}
