@@ -1,6 +1,7 @@
 //! PSNN trainer cost per training sample: the stochastic forward pass (with its BPTT tape) alone,
-//! and followed by the backward pass, of one 150-step recording through the paper's 156→128→128→20
-//! PSNN-VCL network (fresh weights and variances; μ gradients only, as the shipped PSNN-VCL trains),
+//! the deterministic one, and the stochastic one followed by the backward pass, of one 150-step
+//! recording through the paper's 156→128→128→20 PSNN-VCL network (fresh weights and variances; μ
+//! gradients only, as the shipped PSNN-VCL trains),
 //! on the built-in synthetic benchmark's Container task. Criterion's throughput is samples/s. The
 //! spikes per sample of every layer are printed first: the forward pass is event-driven (its row sums
 //! follow the spike count); the backward pass is dominated by two dense products per layer
@@ -63,6 +64,15 @@ fn benches(c: &mut Criterion) {
             for (k, s) in samples.iter().enumerate() {
                 let mut rng = sample_rng(k as u64);
                 run(&net, 0, black_box(&s.spikes), Some(&mut rng), &mut fwd);
+            }
+        })
+    });
+    // The deterministic rule (`u ≥ V_th`): no draws, and fewer spikes. Against `forward` it shows
+    // what the random stream and the extra spikes' row sums cost.
+    g.bench_function("forward_deterministic", |b| {
+        b.iter(|| {
+            for s in &samples {
+                run::<psnn_spiking::SampleRng>(&net, 0, black_box(&s.spikes), None, &mut fwd);
             }
         })
     });

@@ -168,47 +168,42 @@ fn layer_backward(
         let (rho, sig) = (&tape.rho[cur.clone()], &tape.sigma[cur.clone()]);
         let go = &g_out[cur.clone()];
         // `carry` = ∂L/∂u(t+1) (0 after the last step), so `gu` of step t+1 is not re-read.
-        let (o, u) = (&tape.o[cur.clone()], &tape.u[cur.clone()]);
-        let carry = &mut s.carry[..n];
-        let gu_t = &mut s.gu[cur.clone()];
         let mut any = false;
+        for ((((g, c), &r), &sg), (&o, &go)) in s.gu[cur.clone()]
+            .iter_mut()
+            .zip(s.carry.iter_mut())
+            .zip(rho)
+            .zip(sig)
+            .zip(tape.o[cur.clone()].iter().zip(go))
+        {
+            let d = r * (1.0 - r);
+            let from_next = if o != 0 { 0.0 } else { tau * *c };
+            let mut gu = go * d / sg + from_next;
+            if gu.abs() < flush {
+                gu = 0.0;
+            }
+            any |= gu != 0.0;
+            *g = gu;
+            *c = gu;
+        }
         if gaussian {
-            // ∂L/∂I and ∂L/∂S in one pass over the neurons (each element's operations as in the
-            // two-pass form, so the same values), reading the tape once.
-            let gs_t = &mut s.gs[cur.clone()];
-            for i in 0..n {
-                let (r, sg, go) = (rho[i], sig[i], go[i]);
+            for (((g, &r), &sg), (&u, &go)) in s.gs[cur.clone()]
+                .iter_mut()
+                .zip(rho)
+                .zip(sig)
+                .zip(tape.u[cur.clone()].iter().zip(go))
+            {
                 let d = r * (1.0 - r);
-                let from_next = if o[i] != 0 { 0.0 } else { tau * carry[i] };
-                let mut gu = go * d / sg + from_next;
-                if gu.abs() < flush {
-                    gu = 0.0;
-                }
-                // Computed unconditionally and then selected (0 where the floor is active), so
-                // the loop vectorises.
-                let gsig = -go * d * (u[i] - v_th) / (sg * sg);
+                // Computed unconditionally and then selected (0 where the floor is active), so the
+                // loop vectorises.
+                let gsig = -go * d * (u - v_th) / (sg * sg);
                 let gs_raw = gsig / (2.0 * sg);
                 let mut gs = if sg > floor { gs_raw } else { 0.0 };
                 if gs.abs() < flush {
                     gs = 0.0;
                 }
-                any |= (gu != 0.0) | (gs != 0.0);
-                gu_t[i] = gu;
-                carry[i] = gu;
-                gs_t[i] = gs;
-            }
-        } else {
-            for i in 0..n {
-                let (r, sg, go) = (rho[i], sig[i], go[i]);
-                let d = r * (1.0 - r);
-                let from_next = if o[i] != 0 { 0.0 } else { tau * carry[i] };
-                let mut gu = go * d / sg + from_next;
-                if gu.abs() < flush {
-                    gu = 0.0;
-                }
-                any |= gu != 0.0;
-                gu_t[i] = gu;
-                carry[i] = gu;
+                any |= gs != 0.0;
+                *g = gs;
             }
         }
         if any {
