@@ -1,15 +1,19 @@
 //! One layer timestep on each numeric path, in the operation order of the core contract (crate docs,
 //! "Core contract").
 //!
-//! Blocked neuron-major (event-driven): for a block of B consecutive neurons (f32: 16, then 8, 4, 1 for
-//! the rest; fixed point: 8, then 4, or 16 on ARMv6-M; per byte: 8, then 1), the B accumulators stay in
-//! registers while the active inputs j are visited in ascending order, adding the B contiguous weights
-//! `μ[j·n_out + i0 .. + B]` of row j (one bounds check per row and block) — per neuron exactly the
-//! contract's sequence `I = ((0 + μ_j1) + μ_j2) + …` (fixed point: the exact integer code sum). Then per
-//! neuron σ, membrane, ρ and the spike, in index order (so the random draws keep their order). No
-//! accumulator vector in RAM; a step costs `O(n_out·(1 + active))`. A point-estimate layer's σ (σ⁻¹ in
-//! fixed point) is computed once per step. The previous step's spikes reset their neurons by zeroing
-//! the stored potential before the step ([`zero_spiked`]), not by a test per neuron.
+//! Event-driven: a step visits only the weight rows `μ[j·n_out ..]` of the active inputs j, in
+//! ascending order, so it costs `O(n_out·(1 + active))`.
+//! - f32: for a block of B consecutive neurons (16, then 8, 4, 1 for the rest) the B accumulators stay
+//!   in registers while the rows are visited, adding the B contiguous weights of row j (one bounds check
+//!   per row and block) — per neuron exactly the contract's sequence `I = ((0 + μ_j1) + μ_j2) + …`.
+//! - fixed point: the exact integer code sums, whose order is free: packed lanes of four codes per word,
+//!   rows outer and four at a time into a stack buffer of lane sums (up to 128 neurons at a time); per
+//!   byte (blocks of 8, then 1) where the codes are not aligned words.
+//!
+//! Then per neuron σ, membrane, ρ and the spike, in index order (so the random draws keep their order).
+//! A point-estimate layer's σ (σ⁻¹ in fixed point) is computed once per step. The previous step's
+//! spikes reset their neurons by zeroing the stored potential before the step ([`zero_spiked`]), not by
+//! a test per neuron.
 //!
 //! Stochastic mode decides most spikes without ρ (`lif::SigmaRange`, `lif::fixed::SigmaRange`: exact,
 //! the same spike the contract's composition gives), so a VCL neuron's variance sum — needed only when

@@ -59,7 +59,7 @@ fn check(m: &OwnedModel, offset: usize, window: &[Vec<u16>], head: usize) -> usi
         .collect();
     let mut spikes = 0;
     for mode in [Mode::Stochastic, Mode::Deterministic] {
-        let mut e = Engine::<I16F16, 2, 64, 40>::new(&model, head, mode, 21).unwrap();
+        let mut e = Engine::<I16F16, 2, 160, 40>::new(&model, head, mode, 21).unwrap();
         let mut rng = Xoshiro128PlusPlus::seed_from_u64(21);
         let mut u: Vec<Vec<I16F16>> = layers
             .iter()
@@ -86,9 +86,11 @@ fn check(m: &OwnedModel, offset: usize, window: &[Vec<u16>], head: usize) -> usi
     spikes
 }
 
-/// Widths that take the packed path (multiples of 4: blocks of 8 and 4) and the byte path (odd and
-/// even non-multiples of 4, weight shifts above 16), VCL and point-estimate layers, the file at every offset mod 4 (packed words
-/// only when aligned), and windows from silent to dense (up to every input active).
+/// Widths that take the packed path (multiples of 4, up to more than one stack chunk of lane sums:
+/// 136 neurons) and the byte path (odd and even non-multiples of 4, weight shifts above 16, more than
+/// 256 active rows), VCL and point-estimate layers, the file at every offset mod 4 (packed words only
+/// when aligned), and windows from silent to dense (up to every input active; active-row counts with
+/// every remainder mod 4).
 #[test]
 fn fixed_engine_equals_the_dense_rule() {
     let mut spikes = 0;
@@ -97,6 +99,7 @@ fn fixed_engine_equals_the_dense_rule() {
         (32, &[33, 64, 36], &[2, 12], 4.0, false),
         (33, &[300, 24, 13], &[5], 3.0, true),
         (34, &[16, 4, 8], &[4], 5.0, true),
+        (36, &[200, 136, 24], &[12], 3.0, true),
         // Weight shifts above 16 (tiny weights): the byte path.
         (35, &[40, 12, 8], &[4], 0.002, true),
     ] {

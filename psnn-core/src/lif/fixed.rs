@@ -103,7 +103,7 @@ impl Decay {
     }
 }
 
-/// `a·b` saturating at `u32::MAX`; on ARMv6-M by [`saturating_mul_narrow`] (`u32::saturating_mul` calls
+/// `a·b` saturating at `u32::MAX`; on ARMv6-M by `saturating_mul_narrow` (`u32::saturating_mul` calls
 /// a 64-bit multiply there).
 #[inline(always)]
 #[must_use]

@@ -9,7 +9,9 @@
 //! the word shifted right by 8) gives two words of two 16-bit lanes each, and adding those per row sums
 //! four neurons' offset codes in four lanes without carries between them for up to 256 rows
 //! (`256·255 < 2¹⁶`). A neuron's code sum is then its lane minus `128·rows`: the exact integer sum. Per
-//! word of four weights: one load, one XOR, two masks (one with a shift), two adds.
+//! word of four weights: one load, one XOR, two masks (one with a shift), two adds. The lane sums of a
+//! layer step sit in a stack buffer (256 B for up to 128 neurons at a time) that takes the active rows
+//! four at a time.
 
 use super::{push_spike, zero_spiked, Mode, Potential};
 use crate::lif::fixed as q;
@@ -17,15 +19,7 @@ use crate::model::{FixedParams, LayerView, Model, Numeric};
 use crate::rng::{Rng, Xoshiro128PlusPlus};
 use fixed::types::{I16F16, U8F24};
 
-/// Neurons per packed block: 8, four accumulator words.
-const BLOCK: usize = 8;
-
-/// Whether the packed path also takes blocks of 16 neurons: on ARMv6-M (no 64-bit multiply, see
-/// [`q::LONG_MUL`]), measured faster there; on a Cortex-M4 two blocks of 8 cost fewer instructions per
-/// row than one of 16, whose accumulators spill.
-const WIDE: bool = !q::LONG_MUL;
-
-/// Rows a packed block sum can take before a 16-bit lane could carry (`256·255 < 2¹⁶`).
+/// Rows a packed lane sum can take before a 16-bit lane could carry (`256·255 < 2¹⁶`).
 const MAX_PACKED_ROWS: usize = 256;
 
 /// The fixed path's neuron constants, computed once when an engine loads a model: the parameters, σ₀²
@@ -253,110 +247,55 @@ impl MembraneStep {
     }
 }
 
-/// `even[k] += (w[k] ^ 0x80808080) & 0x00FF00FF`, `odd[k] += ((w[k] ^ 0x80808080) >> 8) & 0x00FF00FF`
-/// (module docs), written out for 4, 2 and 1 words since `opt-level = "s"` does not unroll.
+/// Words of lane sums [`integrate_rows`] keeps on the stack at a time: 32 words, 128 neurons (256 B).
+const ROW_CHUNK: usize = 32;
+
+/// A row of words that add nothing to the lane sums (`FLIP ^ FLIP = 0`): stands in for a row beyond the
+/// array (never met: the engine checks its inputs), which therefore adds nothing.
+const NO_ROW: [u32; ROW_CHUNK] = [0x8080_8080; ROW_CHUNK];
+
+/// `e += (w ^ FLIP) & LANES`, `o += ((w ^ FLIP) >> 8) & LANES` (module docs).
 #[inline(always)]
-fn add_packed<const WORDS: usize>(
-    even: &mut [u32; WORDS],
-    odd: &mut [u32; WORDS],
-    w: &[u32; WORDS],
-) {
-    const FLIP: u32 = 0x8080_8080;
-    const LANES: u32 = 0x00FF_00FF;
-    macro_rules! add {
-        ($n:literal: $($k:literal)*) => {
-            if let (Ok(e), Ok(o), Ok(w)) = (
-                <&mut [u32; $n]>::try_from(&mut even[..]),
-                <&mut [u32; $n]>::try_from(&mut odd[..]),
-                <&[u32; $n]>::try_from(&w[..]),
-            ) {
-                $(
-                    let x = w[$k] ^ FLIP;
-                    e[$k] = e[$k].wrapping_add(x & LANES);
-                    o[$k] = o[$k].wrapping_add((x >> 8) & LANES);
-                )*
-                return;
-            }
-        };
-    }
-    add!(4: 0 1 2 3);
-    add!(2: 0 1);
-    add!(1: 0);
+fn add_word(e: &mut u32, o: &mut u32, w: u32) {
+    let x = w ^ 0x8080_8080;
+    *e = e.wrapping_add(x & 0x00FF_00FF);
+    *o = o.wrapping_add((x >> 8) & 0x00FF_00FF);
 }
 
-/// A layer's packed codes as rows of `WORDS`-word blocks, from one block of neurons on.
-trait PackedRows<const WORDS: usize> {
-    /// Row `j`'s block (None beyond the array).
-    fn row(&self, j: usize) -> Option<&[u32; WORDS]>;
-}
-
-/// Rows a whole number of blocks long: row `j` is chunk `j·stride` (one bounds check, no subtraction).
-struct Chunks<'a, const WORDS: usize> {
-    chunks: &'a [[u32; WORDS]],
-    stride: usize,
-}
-
-impl<const WORDS: usize> PackedRows<WORDS> for Chunks<'_, WORDS> {
-    #[inline(always)]
-    fn row(&self, j: usize) -> Option<&[u32; WORDS]> {
-        self.chunks.get(j * self.stride)
-    }
-}
-
-/// Rows of any whole number of words: row `j` starts at word `j·stride`.
-struct Words<'a> {
-    words: &'a [u32],
-    stride: usize,
-}
-
-impl<const WORDS: usize> PackedRows<WORDS> for Words<'_> {
-    #[inline(always)]
-    fn row(&self, j: usize) -> Option<&[u32; WORDS]> {
-        self.words
-            .get(j * self.stride..)
-            .and_then(|r| r.first_chunk::<WORDS>())
-    }
-}
-
-/// Eq. 1 for the `4·WORDS` neurons `u` of one block: packed lane sums over the active rows, then each
-/// neuron's current and membrane.
+/// Four rows into the lane sums `acc`, word by word (zipped, so no bounds check per word; written out
+/// since `opt-level = "s"` does not unroll).
 #[inline(always)]
-fn integrate_block<const WORDS: usize, R: PackedRows<WORDS>, I: Iterator<Item = usize>>(
-    rows: &R,
-    input: I,
-    m: &MembraneStep,
-    u: &mut [[I16F16; 4]],
-) {
-    let (mut even, mut odd) = ([0u32; WORDS], [0u32; WORDS]);
-    for j in input {
-        if let Some(w) = rows.row(j) {
-            add_packed(&mut even, &mut odd, w);
-        }
+fn add_four_rows(acc: &mut [[u32; 2]], r: [&[u32]; 4]) {
+    let [r0, r1, r2, r3] = r;
+    for ((((a, &w0), &w1), &w2), &w3) in acc.iter_mut().zip(r0).zip(r1).zip(r2).zip(r3) {
+        let [mut e, mut o] = *a;
+        add_word(&mut e, &mut o, w0);
+        add_word(&mut e, &mut o, w1);
+        add_word(&mut e, &mut o, w2);
+        add_word(&mut e, &mut o, w3);
+        *a = [e, o];
     }
-    // Written out for 4, 2 and 1 words (`opt-level = "s"` does not unroll; a loop spills the lanes).
-    macro_rules! lanes {
-        ($n:literal: $($k:literal)*) => {
-            if let (Ok(u), Ok(e), Ok(o)) = (
-                <&mut [[I16F16; 4]; $n]>::try_from(&mut *u),
-                <&[u32; $n]>::try_from(&even[..]),
-                <&[u32; $n]>::try_from(&odd[..]),
-            ) {
-                $( m.integrate_lanes(&mut u[$k], e[$k], o[$k]); )*
-                return;
-            }
-        };
-    }
-    lanes!(4: 0 1 2 3);
-    lanes!(2: 0 1);
-    lanes!(1: 0);
 }
 
-/// Membranes of a whole layer (`u.len()` a multiple of 4, codes `mu` as words, at most
-/// [`MAX_PACKED_ROWS`] active rows, all in range, weight shift ≤ 16): blocks of `4·WORDS` neurons
-/// (rows whole chunks of `WORDS` words when `CHUNKS`), then of 4. Not inlined, like the f32 block
-/// sums: the accumulators need the registers; the block loop's own state waits on the stack.
+/// One row into the lane sums `acc`.
+#[inline(always)]
+fn add_one_row(acc: &mut [[u32; 2]], r: &[u32]) {
+    for (a, &w) in acc.iter_mut().zip(r) {
+        let [mut e, mut o] = *a;
+        add_word(&mut e, &mut o, w);
+        *a = [e, o];
+    }
+}
+
+/// Membranes of a whole layer from packed sums (`u.len()` a multiple of 4, codes `mu` as words, at most
+/// [`MAX_PACKED_ROWS`] active rows, weight shift ≤ 16), rows outer: the lane sums of up to
+/// [`ROW_CHUNK`] words wait on the stack while the active rows are added four at a time, so each word
+/// of lane sums is loaded and stored once per four rows and a row's set-up is paid once per chunk.
+/// Neuron blocks with their sums in registers cost more per row on both Cortex-M classes: the set-up
+/// of each row (index load, offset, bounds check) recurs for every block, and on ARMv6-M the
+/// accumulators spill.
 #[inline(never)]
-fn integrate_packed<const WORDS: usize, const CHUNKS: bool, I: Iterator<Item = usize> + Clone>(
+fn integrate_rows<I: Iterator<Item = usize> + Clone>(
     mu: &[u32],
     m: &MembraneStep,
     input: &I,
@@ -364,30 +303,38 @@ fn integrate_packed<const WORDS: usize, const CHUNKS: bool, I: Iterator<Item = u
 ) {
     let row_words = u.len() / 4;
     let (quads, _) = u.as_chunks_mut::<4>();
-    let (chunks, _) = mu.as_chunks::<WORDS>();
-    let mut blocks = quads.chunks_exact_mut(WORDS);
-    for (b, block) in blocks.by_ref().enumerate() {
-        if CHUNKS {
-            let rows = Chunks {
-                chunks: chunks.get(b..).unwrap_or(&[]),
-                stride: row_words / WORDS,
-            };
-            integrate_block(&rows, input.clone(), m, block);
-        } else {
-            let rows = Words {
-                words: mu.get(b * WORDS..).unwrap_or(&[]),
-                stride: row_words,
-            };
-            integrate_block::<WORDS, _, _>(&rows, input.clone(), m, block);
+    let row = |j: usize, c0: usize, len: usize| -> &[u32] {
+        mu.get(j * row_words + c0..)
+            .and_then(|r| r.get(..len))
+            .unwrap_or(&NO_ROW[..len])
+    };
+    for (c, quads) in quads.chunks_mut(ROW_CHUNK).enumerate() {
+        let (c0, len) = (c * ROW_CHUNK, quads.len());
+        let mut acc = [[0u32; 2]; ROW_CHUNK];
+        let acc = &mut acc[..len];
+        let mut rows = input.clone();
+        loop {
+            match (rows.next(), rows.next(), rows.next(), rows.next()) {
+                (Some(a), Some(b), Some(c), Some(d)) => add_four_rows(
+                    acc,
+                    [
+                        row(a, c0, len),
+                        row(b, c0, len),
+                        row(c, c0, len),
+                        row(d, c0, len),
+                    ],
+                ),
+                (a, b, c, _) => {
+                    for j in [a, b, c].into_iter().flatten() {
+                        add_one_row(acc, row(j, c0, len));
+                    }
+                    break;
+                }
+            }
         }
-    }
-    let rest = blocks.into_remainder();
-    if !rest.is_empty() {
-        let rows = Words {
-            words: mu.get(row_words - rest.len()..).unwrap_or(&[]),
-            stride: row_words,
-        };
-        integrate_block::<1, _, _>(&rows, input.clone(), m, rest);
+        for (q, &[e, o]) in quads.iter_mut().zip(acc.iter()) {
+            m.integrate_lanes(q, e, o);
+        }
     }
 }
 
@@ -435,15 +382,7 @@ fn integrate_layer<I: Iterator<Item = usize> + Clone>(
             && n_active <= MAX_PACKED_ROWS
     });
     match words {
-        // Blocks of 16 on ARMv6-M where rows are whole chunks of 4 words (its per-row overhead outweighs
-        // the spills of eight accumulators); else of [`BLOCK`] (pairs of words), then 4.
-        Some(mu) if WIDE && n_out.is_multiple_of(16) => {
-            integrate_packed::<4, true, _>(mu, m, &input, u)
-        }
-        Some(mu) if n_out.is_multiple_of(BLOCK) => {
-            integrate_packed::<{ BLOCK / 4 }, true, _>(mu, m, &input, u)
-        }
-        Some(mu) => integrate_packed::<{ BLOCK / 4 }, false, _>(mu, m, &input, u),
+        Some(mu) => integrate_rows(mu, m, &input, u),
         None => {
             let mu = layer.raw().0;
             let mut blocks = u.chunks_exact_mut(8);
