@@ -18,7 +18,7 @@
 //! Stochastic mode decides most spikes without ρ (`lif::SigmaRange`, `lif::fixed::SigmaRange`: exact,
 //! the same spike the contract's composition gives), so a VCL neuron's variance sum — needed only when
 //! the draw falls near ρ — is computed on demand for that neuron (same additions, same order) instead of
-//! for every neuron in the block sums.
+//! for every neuron in the current sums.
 
 use super::Mode;
 use crate::model::{LayerView, Model, Numeric};

@@ -1,5 +1,5 @@
 //! The fixed-point engine against its rule written out densely: every potential (bits), every spike and
-//! the random stream, on both block-sum paths (packed words, bytes) and both firing rules.
+//! the random stream, on both current-sum paths (packed words, bytes) and both firing rules.
 
 use super::*;
 use crate::lif::fixed as q;

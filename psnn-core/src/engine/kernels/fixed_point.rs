@@ -251,7 +251,7 @@ impl MembraneStep {
 const ROW_CHUNK: usize = 32;
 
 /// A row of words that add nothing to the lane sums (`FLIP ^ FLIP = 0`): stands in for a row beyond the
-/// array (never met: the engine checks its inputs), which therefore adds nothing.
+/// array, which the engine never passes (it checks its inputs).
 const NO_ROW: [u32; ROW_CHUNK] = [0x8080_8080; ROW_CHUNK];
 
 /// `e += (w ^ FLIP) & LANES`, `o += ((w ^ FLIP) >> 8) & LANES` (module docs).
@@ -312,7 +312,8 @@ fn integrate_rows<I: Iterator<Item = usize> + Clone>(
         let (c0, len) = (c * ROW_CHUNK, quads.len());
         let mut acc = [[0u32; 2]; ROW_CHUNK];
         let acc = &mut acc[..len];
-        let mut rows = input.clone();
+        // Fused, so that the groups of four never skip a row after the end.
+        let mut rows = input.clone().fuse();
         loop {
             match (rows.next(), rows.next(), rows.next(), rows.next()) {
                 (Some(a), Some(b), Some(c), Some(d)) => add_four_rows(
