@@ -72,7 +72,7 @@ fn benches(c: &mut Criterion) {
     g.bench_function("forward_deterministic", |b| {
         b.iter(|| {
             for s in &samples {
-                run::<psnn_spiking::SampleRng>(&net, 0, black_box(&s.spikes), None, &mut fwd);
+                run(&net, 0, black_box(&s.spikes), None, &mut fwd);
             }
         })
     });

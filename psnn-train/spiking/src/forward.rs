@@ -9,8 +9,10 @@
 use psnn_core::lif;
 
 use super::config::NeuronParams;
+use super::draws::Ahead;
 use super::network::{Layer, Network};
 use super::rows::add_rows;
+use super::SampleRng;
 use psnn_data::SpikeTrain;
 
 /// Anything that lists the active inputs of a layer per timestep.
@@ -77,14 +79,20 @@ pub struct Forward {
     /// Tapes of the trunk layers then the head.
     pub tapes: Vec<LayerTape>,
     scratch: StepScratch,
+    /// The random words of the next steps, drawn before they run (one per neuron and step, in the
+    /// contract's order).
+    words: Vec<u32>,
+    ahead: Ahead,
 }
 
-/// Per-step buffers of [`step`]: the summed input currents and variances, and the step's draws.
+/// Steps whose random words are drawn at once.
+const AHEAD_STEPS: usize = 16;
+
+/// Per-step buffers of [`step`]: the summed input currents and variances.
 #[derive(Clone, Debug, Default)]
 struct StepScratch {
     acc: Vec<f32>,
     vacc: Vec<f32>,
-    draws: Vec<u32>,
 }
 
 impl Forward {
@@ -126,17 +134,18 @@ fn push_spikes(o: &[u8], list: &mut Vec<u16>) {
     }
 }
 
-/// One timestep of one layer. `rng = None` is the deterministic rule `u ≥ V_th` (draws nothing).
+/// One timestep of one layer: `words` are its neurons' random words, in neuron order; `None` is the
+/// deterministic rule `u ≥ V_th`.
 #[inline(always)]
-fn step<R: rand::Rng + Clone>(
+fn step(
     layer: &Layer,
     p: &NeuronParams,
     input: &[u16],
     tape: &mut LayerTape,
     scratch: &mut StepScratch,
-    rng: &mut Option<&mut R>,
+    words: Option<&[u32]>,
 ) {
-    let StepScratch { acc, vacc, draws } = scratch;
+    let StepScratch { acc, vacc } = scratch;
     let n = layer.n_out;
     acc.resize(n, 0.0);
     accumulate(acc, &layer.mu, input);
@@ -185,17 +194,9 @@ fn step<R: rand::Rng + Clone>(
         }
     }
     lif::firing_probabilities(u_cur, p.v_th, sigma_cur, rho_cur);
-    match rng {
-        Some(r) => {
-            // The draws first, in neuron order (the serial part: a local copy keeps the generator's
-            // state in registers), then the comparisons, which vectorise.
-            draws.resize(n, 0);
-            let mut local = (**r).clone();
-            for d in draws.iter_mut() {
-                *d = local.next_u32();
-            }
-            **r = local;
-            for ((o, &rho), &d) in o_cur.iter_mut().zip(&*rho_cur).zip(&draws[..n]) {
+    match words {
+        Some(words) => {
+            for ((o, &rho), &d) in o_cur.iter_mut().zip(&*rho_cur).zip(&words[..n]) {
                 *o = lif::bernoulli_spike(rho, d) as u8;
             }
         }
@@ -217,11 +218,11 @@ fn step<R: rand::Rng + Clone>(
 /// AVX2 on x86-64, baseline otherwise): the per-neuron passes and the row accumulations vectorise at
 /// that width. Every lane does the same IEEE operations in the same order as the scalar code, so the
 /// tapes are bit-identical on every CPU (tested against the baseline build of the same pass).
-pub fn run<R: rand::Rng + Clone>(
+pub fn run(
     net: &Network,
     head: usize,
     spikes: &SpikeTrain,
-    rng: Option<&mut R>,
+    rng: Option<&mut SampleRng>,
     fwd: &mut Forward,
 ) {
     pulp::Arch::new().dispatch(Pass {
@@ -234,15 +235,15 @@ pub fn run<R: rand::Rng + Clone>(
 }
 
 /// The arguments of [`run`], as the operation `pulp` compiles for each instruction set.
-struct Pass<'a, R> {
+struct Pass<'a> {
     net: &'a Network,
     head: usize,
     spikes: &'a SpikeTrain,
-    rng: Option<&'a mut R>,
+    rng: Option<&'a mut SampleRng>,
     fwd: &'a mut Forward,
 }
 
-impl<R: rand::Rng + Clone> pulp::WithSimd for Pass<'_, R> {
+impl pulp::WithSimd for Pass<'_> {
     type Output = ();
 
     // Inlined (with everything it calls) into pulp's target-feature function: that is what makes
@@ -256,11 +257,11 @@ impl<R: rand::Rng + Clone> pulp::WithSimd for Pass<'_, R> {
 /// The pass itself, compiled for the instruction set of its caller: [`run`] dispatches it, and the
 /// tests call it directly as the baseline build.
 #[inline(always)]
-pub(crate) fn run_with<R: rand::Rng + Clone>(
+pub(crate) fn run_with(
     net: &Network,
     head: usize,
     spikes: &SpikeTrain,
-    mut rng: Option<&mut R>,
+    rng: Option<&mut SampleRng>,
     fwd: &mut Forward,
 ) {
     let steps = spikes.n_steps();
@@ -276,15 +277,40 @@ pub(crate) fn run_with<R: rand::Rng + Clone>(
     for k in 0..n_layers {
         fwd.tapes[k].reset(layer(k).n_out, steps);
     }
-    let Forward { tapes, scratch } = fwd;
+    let Forward {
+        tapes,
+        scratch,
+        words,
+        ahead,
+    } = fwd;
+    // Every neuron of every layer draws one word per step, so the words of the next steps are known
+    // before they run: they are drawn ahead for `AHEAD_STEPS` steps at a time (a buffer that stays
+    // in cache next to the tapes).
+    let width: usize = (0..n_layers).map(|k| layer(k).n_out).sum();
+    let mut rng = rng;
     for t in 0..steps {
+        let at = (t % AHEAD_STEPS) * width;
+        if let Some(r) = rng.as_deref_mut() {
+            if at == 0 {
+                let n = AHEAD_STEPS.min(steps - t) * width;
+                words.resize(n, 0);
+                ahead.fill(r, &mut words[..n]);
+            }
+        }
+        let stochastic = rng.is_some();
+        let mut next = at;
+        let mut take = |n: usize| {
+            let w = stochastic.then(|| &words[next..next + n]);
+            next += n;
+            w
+        };
         step(
             layer(0),
             &net.neuron,
             spikes.active(t),
             &mut tapes[0],
             scratch,
-            &mut rng,
+            take(layer(0).n_out),
         );
         for k in 1..n_layers {
             let (lower, upper) = tapes.split_at_mut(k);
@@ -295,18 +321,18 @@ pub(crate) fn run_with<R: rand::Rng + Clone>(
                 input,
                 &mut upper[0],
                 scratch,
-                &mut rng,
+                take(layer(k).n_out),
             );
         }
     }
 }
 
 /// Head spike counts of one sample (no tape kept beyond `fwd`).
-pub fn counts<R: rand::Rng + Clone>(
+pub fn counts(
     net: &Network,
     head: usize,
     spikes: &SpikeTrain,
-    rng: Option<&mut R>,
+    rng: Option<&mut SampleRng>,
     fwd: &mut Forward,
 ) -> Vec<u32> {
     run(net, head, spikes, rng, fwd);

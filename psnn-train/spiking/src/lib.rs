@@ -17,6 +17,7 @@ pub mod config;
 pub mod curvature;
 pub mod device;
 pub mod diagnostics;
+mod draws;
 pub mod export;
 pub mod forward;
 #[cfg(test)]

@@ -369,7 +369,7 @@ fn votes(
     let mut votes = vec![0u32; net.heads[head].n_out];
     match mode {
         super::EvalMode::Deterministic => {
-            let c = forward::counts::<super::SampleRng>(net, head, &sample.spikes, None, fwd);
+            let c = forward::counts(net, head, &sample.spikes, None, fwd);
             votes[forward::argmax(&c) as usize] += 1;
         }
         super::EvalMode::Stochastic { passes } => {
