@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The project's one test command (README): lints, host tests, no_std cross builds, and the 32-bit ARM
-# and big-endian PowerPC cross tests under qemu-user. Toolchain setup: scripts/setup.sh.
+# The project's one test command (README): lints, host tests, no_std cross builds, the 32-bit ARM
+# and big-endian PowerPC cross tests under qemu-user, and a lint of the host crates for 32-bit ARM.
+# Toolchain setup: scripts/setup.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export CARGO_BUILD_JOBS="${CARGO_BUILD_JOBS:-2}"
@@ -32,6 +33,9 @@ echo "== 32-bit ARM cross test under qemu-user"
 export CARGO_TARGET_ARMV7_UNKNOWN_LINUX_GNUEABIHF_LINKER=arm-linux-gnueabihf-gcc
 export CARGO_TARGET_ARMV7_UNKNOWN_LINUX_GNUEABIHF_RUNNER="qemu-arm -L /usr/arm-linux-gnueabihf"
 cargo test -p psnn-core --target armv7-unknown-linux-gnueabihf
+
+echo "== the host crates on a CPU without x86 vector units (their x86 kernels have portable paths)"
+cargo clippy -p psnn-cli --target armv7-unknown-linux-gnueabihf -- -D warnings
 
 echo "== big-endian PowerPC cross test under qemu-user (the model format is explicitly little-endian)"
 export CARGO_TARGET_POWERPC_UNKNOWN_LINUX_GNU_LINKER=powerpc-linux-gnu-gcc

@@ -13,6 +13,12 @@
 //! back to [`crate::gemm::gemm`] itself. The one difference is the sign of an exact zero when the
 //! block sum is −0.
 
+// Outside x86 only the sgemm fallback runs: the micro-kernel's constants and tile code go unused.
+#![cfg_attr(
+    not(any(target_arch = "x86", target_arch = "x86_64")),
+    allow(dead_code)
+)]
+
 use crate::gemm::{gemm, Op};
 
 /// Rows per micro-tile (20-row batches and their 10-row halves tile exactly).

@@ -8,6 +8,7 @@
 //! produce the stream's words `0..8L` in eight contiguous pieces; the last few words come from the
 //! eighth copy, and the generator is left where N serial draws leave it. The words are exactly
 //! the serial stream's (tested), so the spikes, the tapes and the trained models are unchanged.
+//! The lanes run in AVX2; a CPU without it draws the words serially.
 
 use psnn_core::rng::{Rng, SeedableRng};
 
@@ -112,13 +113,17 @@ impl Ahead {
     pub(crate) fn fill(&mut self, rng: &mut SampleRng, out: &mut [u32]) {
         let n = out.len();
         let l = n / LANES;
-        // Short streams (tests, tiny layers) are drawn serially: the jump would cost more.
-        if l < 64 {
-            for w in out.iter_mut() {
-                *w = rng.next_u32();
+        // Short streams (tests, tiny layers) are drawn serially: the jump would cost more. So are all
+        // streams on a CPU without 8-lane integer vectors (not x86-64 with AVX2).
+        let simd = match lockstep_unit() {
+            Some(simd) if l >= 64 => simd,
+            _ => {
+                for w in out.iter_mut() {
+                    *w = rng.next_u32();
+                }
+                return;
             }
-            return;
-        }
+        };
         let at = match self.jumps.iter().position(|(len, _)| *len == l) {
             Some(at) => at,
             None => {
@@ -142,29 +147,7 @@ impl Ahead {
         let mut chunks = pieces.chunks_exact_mut(l);
         let mut lanes: [&mut [u32]; LANES] =
             core::array::from_fn(|_| chunks.next().expect("eight pieces"));
-        match pulp::x86::V3::try_new() {
-            Some(simd) => pulp::Simd::vectorize(
-                simd,
-                LockstepV3 {
-                    simd,
-                    s: &mut s,
-                    lanes: &mut lanes,
-                    l,
-                },
-            ),
-            None => {
-                for j in 0..l {
-                    for (k, lane) in lanes.iter_mut().enumerate() {
-                        let mut g = from_state(core::array::from_fn(|w| s[w][k]));
-                        lane[j] = g.next_u32();
-                        let st = g.state();
-                        for w in 0..4 {
-                            s[w][k] = st[w];
-                        }
-                    }
-                }
-            }
-        }
+        lockstep(simd, &mut s, &mut lanes, l);
         // The eighth lane now holds the state after 8L words: the rest of the stream from there.
         let last: [u32; 4] = core::array::from_fn(|w| s[w][LANES - 1]);
         let mut tail_rng = from_state(last);
@@ -175,8 +158,39 @@ impl Ahead {
     }
 }
 
+/// The vector unit that steps the eight lanes: AVX2 (pulp's `V3`) where the CPU has it.
+#[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+type Unit = pulp::x86::V3;
+
+#[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+fn lockstep_unit() -> Option<Unit> {
+    pulp::x86::V3::try_new()
+}
+
+/// The eight lanes stepped `l` times, lane k's words written to `lanes[k]`.
+#[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+fn lockstep(simd: Unit, s: &mut [[u32; LANES]; 4], lanes: &mut [&mut [u32]; LANES], l: usize) {
+    pulp::Simd::vectorize(simd, LockstepV3 { simd, s, lanes, l });
+}
+
+/// No 8-lane unit elsewhere: [`Ahead::fill`] draws serially.
+#[cfg(not(any(target_arch = "x86", target_arch = "x86_64")))]
+#[derive(Clone, Copy)]
+enum Unit {}
+
+#[cfg(not(any(target_arch = "x86", target_arch = "x86_64")))]
+fn lockstep_unit() -> Option<Unit> {
+    None
+}
+
+#[cfg(not(any(target_arch = "x86", target_arch = "x86_64")))]
+fn lockstep(simd: Unit, _: &mut [[u32; LANES]; 4], _: &mut [&mut [u32]; LANES], _: usize) {
+    match simd {}
+}
+
 /// The eight lanes stepped `l` times with AVX2 (one 8-lane vector per state word), lane k's words
 /// written to `lanes[k]`.
+#[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
 struct LockstepV3<'a, 'b> {
     simd: pulp::x86::V3,
     s: &'a mut [[u32; LANES]; 4],
@@ -184,6 +198,7 @@ struct LockstepV3<'a, 'b> {
     l: usize,
 }
 
+#[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
 impl pulp::WithSimd for LockstepV3<'_, '_> {
     type Output = ();
 
