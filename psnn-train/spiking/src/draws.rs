@@ -28,17 +28,12 @@ fn unpack(v: u128) -> [u32; 4] {
     core::array::from_fn(|w| (v >> (32 * w)) as u32)
 }
 
-/// The state transition of xoshiro128++ (`Xoshiro128PlusPlus::next_word` without the output).
+/// The state transition of xoshiro128++: psnn-core's own step, its output discarded (`s` is never all
+/// zero here: the transition is applied to unit vectors only).
 fn transition(s: [u32; 4]) -> [u32; 4] {
-    let mut s = s;
-    let t = s[1] << 9;
-    s[2] ^= s[0];
-    s[3] ^= s[1];
-    s[1] ^= s[2];
-    s[0] ^= s[3];
-    s[2] ^= t;
-    s[3] = s[3].rotate_left(11);
-    s
+    let mut g = from_state(s);
+    g.next_word();
+    g.state()
 }
 
 /// A linear map of the 128-bit state, by the images of the 128 unit vectors.

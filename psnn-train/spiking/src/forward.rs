@@ -261,7 +261,7 @@ pub(crate) fn run_with(
     net: &Network,
     head: usize,
     spikes: &SpikeTrain,
-    rng: Option<&mut SampleRng>,
+    mut rng: Option<&mut SampleRng>,
     fwd: &mut Forward,
 ) {
     let steps = spikes.n_steps();
@@ -287,7 +287,6 @@ pub(crate) fn run_with(
     // before they run: they are drawn ahead for `AHEAD_STEPS` steps at a time (a buffer that stays
     // in cache next to the tapes).
     let width: usize = (0..n_layers).map(|k| layer(k).n_out).sum();
-    let mut rng = rng;
     for t in 0..steps {
         let at = (t % AHEAD_STEPS) * width;
         if let Some(r) = rng.as_deref_mut() {
